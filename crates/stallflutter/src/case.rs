@@ -12,6 +12,8 @@ use toml::Value;
 
 /// The built-in Tang–Dowell case (spec §2), embedded in the binary.
 pub const TANG_DOWELL_TOML: &str = include_str!("../cases/tang-dowell.toml");
+/// The reference LCO configuration (interim data, spec §4.4): an overlay on the built-in case.
+pub const TANG_DOWELL_REFERENCE_TOML: &str = include_str!("../cases/tang-dowell-reference.toml");
 /// The Goland wing (issue 3), also shipped as `examples/goland.toml`.
 pub const GOLAND_TOML: &str = include_str!("../../../examples/goland.toml");
 
@@ -184,9 +186,15 @@ pub struct Stall {
 }
 
 impl Case {
-    /// The built-in Tang–Dowell case.
+    /// The built-in Tang–Dowell case, with the calibrated data (spec §9).
     pub fn tang_dowell() -> Case {
         resolve(None, &[]).expect("the built-in case is valid")
+    }
+
+    /// The Tang–Dowell wing in the reference LCO configuration: the interim damping and stall
+    /// data the spec's independent numbers were measured with (spec §4.4).
+    pub fn tang_dowell_reference() -> Case {
+        load(Some("tang-dowell-reference"), &[]).expect("the built-in case is valid")
     }
 
     pub fn root_angle(&self) -> f64 {
@@ -244,8 +252,12 @@ impl CaseError {
 }
 
 /// Names of the built-in cases, with their TOML.
-pub fn builtin_cases() -> [(&'static str, &'static str); 2] {
-    [("tang-dowell", TANG_DOWELL_TOML), ("goland", GOLAND_TOML)]
+pub fn builtin_cases() -> [(&'static str, &'static str); 3] {
+    [
+        ("tang-dowell", TANG_DOWELL_TOML),
+        ("tang-dowell-reference", TANG_DOWELL_REFERENCE_TOML),
+        ("goland", GOLAND_TOML),
+    ]
 }
 
 /// Resolve `--case NAME|PATH` (None: the default `tang-dowell`) with `--set` overrides.

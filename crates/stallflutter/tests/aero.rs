@@ -13,7 +13,7 @@ use std::f64::consts::PI;
 const DEG: f64 = PI / 180.0;
 
 fn case_with(f: impl FnOnce(&mut Case)) -> Case {
-    let mut c = Case::tang_dowell();
+    let mut c = Case::tang_dowell_reference();
     f(&mut c);
     c
 }

@@ -92,7 +92,7 @@ fn aft_h1_equals_classical_hb_with_constant_filter_coefficients() {
     let u = 33.4;
     for e0 in [0.0, -0.3] {
         let c = case::load(
-            None,
+            Some("tang-dowell-reference"),
             &[
                 "aero.stall.a=[0.25, 0.0]".into(),
                 "aero.stall.sqrt_r=[0.2, 0.0]".into(),
@@ -221,7 +221,7 @@ fn aft_h1_equals_classical_hb_with_constant_filter_coefficients() {
 #[test]
 fn aft_converges_in_h_to_time_marching() {
     seq();
-    let c = Case::tang_dowell();
+    let c = Case::tang_dowell_reference();
     let u = 35.0;
     let (rms_tm, f_tm, y_end) = march(&c, u);
     eprintln!("time marching at {u} m/s: {rms_tm:.4} mm RMS mid-span, {f_tm:.4} Hz");
@@ -320,7 +320,7 @@ fn wing_aft_branch_h3() {
         ..AftSettings::default()
     };
     let t = std::time::Instant::now();
-    let b = aft::aft_branch_full(&Case::tang_dowell(), &settings).unwrap();
+    let b = aft::aft_branch_full(&Case::tang_dowell_reference(), &settings).unwrap();
     let lco = &b.lco;
     eprintln!(
         "H = 3 branch: {} points in {:?}; Hopf {:.6} m/s, {:.4} Hz; folds {:?}; coexistence {:?}; stop: {}",
@@ -407,11 +407,15 @@ fn wing_aft_branch_h3() {
 #[test]
 fn aft_refuses_what_it_cannot_solve() {
     seq();
-    let delayed = case::load(None, &["aero.stall.onset_delay_semichords=10".into()]).unwrap();
+    let delayed = case::load(
+        Some("tang-dowell-reference"),
+        &["aero.stall.onset_delay_semichords=10".into()],
+    )
+    .unwrap();
     let err = aft::aft_branch(&delayed, &AftSettings::default()).unwrap_err();
     assert!(matches!(err, AftError::OnsetDelay(d) if d == 10.0), "{err}");
 
-    let c = Case::tang_dowell();
+    let c = Case::tang_dowell_reference();
     let (_, f, y) = march(&c, 35.0);
     let s = AftSettings {
         harmonics: 1,
@@ -454,7 +458,7 @@ fn aft_refuses_what_it_cannot_solve() {
 #[test]
 fn floquet_labels_agree_with_time_marching() {
     seq();
-    let c = Case::tang_dowell();
+    let c = Case::tang_dowell_reference();
     for (u, stable) in [(35.0, true), (36.0, false)] {
         let (rms_tm, f_tm, y_end) = march(&c, u);
         let s = AftSettings {

@@ -17,7 +17,7 @@ fn seq() {
 
 fn set(sets: &[&str]) -> Case {
     let v: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    case::load(None, &v).unwrap()
+    case::load(Some("tang-dowell-reference"), &v).unwrap()
 }
 
 fn settings(pairs: &[(&str, &str)]) -> calibrate::Settings {
@@ -36,7 +36,7 @@ fn settings(pairs: &[(&str, &str)]) -> calibrate::Settings {
 #[test]
 fn reference_configuration_measures_match_the_independent_numbers() {
     seq();
-    let base = Case::tang_dowell();
+    let base = Case::tang_dowell_reference();
     let cal = CalibrationSettings::default();
     let e = evaluate(&base, &Vec::new(), &cal.targets, &cal.measure, None, "test");
     let m = e
@@ -80,13 +80,44 @@ fn reference_configuration_measures_match_the_independent_numbers() {
     );
 }
 
+/// The built-in default is the calibration's result (docs/calibration.md): its speeds meet
+/// the paper's stated values (reference/tang_dowell_2002_values.toml) within the objective's σ
+/// (0.15 m/s for U_F and the band's lower end, one 0.5 m/s sweep step for boundedness); its
+/// mechanism and amplitudes do not, and the calibration says so.
+#[test]
+fn built_in_default_meets_the_papers_speeds() {
+    seq();
+    let cal = CalibrationSettings::default();
+    let e = evaluate(
+        &Case::tang_dowell(),
+        &Vec::new(),
+        &cal.targets,
+        &cal.measure,
+        None,
+        "test",
+    );
+    let value = |q: Quantity| {
+        e.residuals
+            .iter()
+            .find(|r| r.quantity == q)
+            .and_then(|r| r.value)
+            .unwrap_or_else(|| panic!("{q:?} missing"))
+    };
+    let uf = value(Quantity::FlutterSpeed);
+    assert!((34.5 - 0.15..=34.8).contains(&uf), "U_F = {uf}");
+    let lo = value(Quantity::BandLower);
+    assert!((lo - 33.5).abs() <= 0.15, "band lower end {lo}");
+    let bounded = value(Quantity::BoundedTo);
+    assert!(bounded >= 38.0 - 0.5, "bounded to {bounded}");
+}
+
 /// The fast branch (no Floquet on every point, a shorter flutter sweep) is the branch of the
 /// analysis `classical_branch`: same Hopf point and fold, and its fold-rule labels agree with
 /// the Floquet labels of the analysis away from the fold and the Hopf point.
 #[test]
 fn fast_branch_is_the_analysis_branch() {
     seq();
-    let c = Case::tang_dowell();
+    let c = Case::tang_dowell_reference();
     let fast = measure_branch(&c, &BranchSettings::default())
         .unwrap()
         .summary;
@@ -190,13 +221,13 @@ fn elastic_axis_variant_is_a_quarter_chord_moment_break() {
         let mut v = common.to_vec();
         v.push("aero.stall.deficit_moment_reference=\"elastic-axis\"".into());
         v.push(format!("aero.stall.moment_slope={m}"));
-        case::load(None, &v).unwrap()
+        case::load(Some("tang-dowell-reference"), &v).unwrap()
     };
     let qc = {
         let mut v = common.to_vec();
         v.push("aero.stall.deficit_moment_reference=\"quarter-chord\"".into());
         v.push(format!("aero.stall.moment_slope={}", m - 0.25 * a_nl));
-        case::load(None, &v).unwrap()
+        case::load(Some("tang-dowell-reference"), &v).unwrap()
     };
     let b = BranchSettings::default();
     let (x, y) = (
@@ -233,7 +264,7 @@ fn literal_model_has_no_stable_lco_in_the_physical_box() {
         let p = cal.parameters.iter().find(|p| p.key == key).unwrap();
         [p.lower, p.upper]
     };
-    let base = Case::tang_dowell();
+    let base = Case::tang_dowell_reference();
     for st in bound("aero.stall.angle_deg") {
         for anl in bound("aero.stall.lift_slope") {
             for anm in bound("aero.stall.moment_slope") {
@@ -256,7 +287,7 @@ fn literal_model_has_no_stable_lco_in_the_physical_box() {
 /// Bad settings are typed errors, not panics.
 #[test]
 fn invalid_settings_are_reported() {
-    let base = Case::tang_dowell();
+    let base = Case::tang_dowell_reference();
     let mut s = CalibrationSettings::quick();
     s.parameters[0].lower = 0.05;
     s.parameters[0].upper = 0.01;

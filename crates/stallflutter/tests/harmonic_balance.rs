@@ -13,7 +13,7 @@ use stallflutter::model::Model;
 
 fn set(sets: &[&str]) -> Case {
     let v: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    case::load(None, &v).unwrap()
+    case::load(Some("tang-dowell-reference"), &v).unwrap()
 }
 
 fn branch(c: &Case, hi: f64) -> LcoBranch {
@@ -46,7 +46,7 @@ fn stable_amplitude(b: &LcoBranch, u: f64) -> f64 {
 /// 33.13–34.61 m/s.
 #[test]
 fn reference_configuration_branch_has_hopf_fold_and_stability() {
-    let c = Case::tang_dowell();
+    let c = Case::tang_dowell_reference();
     let b = branch(&c, 36.0);
     let base = Model::new(&c, 1.0).unwrap();
     let speeds: Vec<f64> = (2..=90).map(|u| u as f64 * 0.5).collect();
@@ -107,7 +107,7 @@ fn reference_configuration_branch_has_hopf_fold_and_stability() {
 /// implementation found 1–4 % (spec §4.4). Tolerance 5 %.
 #[test]
 fn stable_branch_matches_time_marching() {
-    let c = Case::tang_dowell();
+    let c = Case::tang_dowell_reference();
     let b = branch(&c, 36.0);
     let settings = SweepSettings {
         march: MarchSettings {

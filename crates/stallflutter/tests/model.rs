@@ -10,7 +10,7 @@ use stallflutter::reference;
 
 fn set(sets: &[&str]) -> Case {
     let v: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    case::load(None, &v).unwrap()
+    case::load(Some("tang-dowell-reference"), &v).unwrap()
 }
 
 fn goland() -> Case {
@@ -152,7 +152,7 @@ fn analytic_jacobian_matches_finite_differences() {
 /// 0.2 mm. We allow an RMS difference of 1.5 mm (2.6 % of the 58 mm sag) and 0.02° of twist.
 #[test]
 fn static_response_matches_tang_dowell_2001_computed_curve() {
-    let c = Case::tang_dowell();
+    let c = Case::tang_dowell_reference();
     let speeds: Vec<f64> = (1..=35).map(|u| u as f64).collect();
     let base = Model::new(&c, 1.0).unwrap();
     let r = statics::sweep(&base, &speeds, &StaticSettings::default()).unwrap();
@@ -222,7 +222,7 @@ fn static_fold_is_located_and_reported() {
 /// A Newton solve that cannot converge says where, with its residual.
 #[test]
 fn newton_failure_reports_speed_and_residual() {
-    let c = Case::tang_dowell();
+    let c = Case::tang_dowell_reference();
     let m = Model::new(&c, 20.0).unwrap();
     let mut settings = StaticSettings::default();
     settings.newton.max_iterations = 1;
@@ -242,7 +242,7 @@ fn newton_failure_reports_speed_and_residual() {
 fn flutter_point_is_a_root_of_the_flutter_determinant() {
     for (c, speeds) in [
         (
-            Case::tang_dowell(),
+            Case::tang_dowell_reference(),
             (1..=45).map(|u| u as f64).collect::<Vec<_>>(),
         ),
         (
@@ -281,7 +281,7 @@ fn flutter_point_is_a_root_of_the_flutter_determinant() {
 /// 34.61 m/s, as measured with an independent implementation of the spec (spec §2).
 #[test]
 fn tang_dowell_flutter_matches_the_independent_implementation() {
-    let c = Case::tang_dowell();
+    let c = Case::tang_dowell_reference();
     let base = Model::new(&c, 1.0).unwrap();
     let speeds: Vec<f64> = (2..=90).map(|u| u as f64 * 0.5).collect();
     let r = flutter::sweep(&base, &speeds, &FlutterSettings::default()).unwrap();

@@ -11,7 +11,7 @@ use stallflutter::model::Model;
 
 fn set(sets: &[&str]) -> Case {
     let v: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    case::load(None, &v).unwrap()
+    case::load(Some("tang-dowell-reference"), &v).unwrap()
 }
 
 fn static_state(c: &Case, u: f64) -> (Model, Vec<f64>) {
@@ -26,7 +26,7 @@ fn static_state(c: &Case, u: f64) -> (Model, Vec<f64>) {
 #[test]
 fn static_state_stays_put() {
     for (c, u) in [
-        (Case::tang_dowell(), 30.0),
+        (Case::tang_dowell_reference(), 30.0),
         (set(&["environment.root_angle_deg=11"]), 15.0),
     ] {
         let base = Model::new(&c, u).unwrap();
@@ -67,7 +67,7 @@ fn static_state_stays_put() {
 #[test]
 fn small_perturbation_decays_at_the_least_damped_eigenvalue() {
     for u in [25.0, 33.0] {
-        let c = Case::tang_dowell();
+        let c = Case::tang_dowell_reference();
         let (m, ys) = static_state(&c, u);
         let n = m.n();
         let pair = flutter::least_damped(&m, &ys[..n]).unwrap();
@@ -190,7 +190,7 @@ fn without_stall_there_is_no_bounded_lco_above_flutter() {
 /// window's phase (a 10 s window holds a non-integer number of cycles).
 #[test]
 fn lco_amplitude_converges_with_the_tolerance() {
-    let c = Case::tang_dowell();
+    let c = Case::tang_dowell_reference();
     let (m, mut y) = static_state(&c, 35.0);
     y[m.structure.phi_index(0)] += 0.1f64.to_radians();
     let rms = |rtol: f64| {
@@ -219,7 +219,7 @@ fn lco_amplitude_converges_with_the_tolerance() {
 /// An interrupted sweep resumed from its logs gives the same records as an uninterrupted one.
 #[test]
 fn resumed_sweep_equals_uninterrupted_sweep() {
-    let c = Case::tang_dowell();
+    let c = Case::tang_dowell_reference();
     let speeds = vec![34.0, 35.0, 35.5];
     let settings = reference_sweep(speeds.clone(), 30.0, 2.0);
     let whole_dir = tempfile::tempdir().unwrap();
