@@ -20,7 +20,7 @@ use std::process::ExitCode;
     about = "Flutter, limit cycles and hysteresis of very flexible wings (Tang & Dowell 2002)"
 )]
 struct Cli {
-    /// Built-in case name (tang-dowell, goland) or path to a case file (TOML).
+    /// Built-in case name (tang-dowell, tang-dowell-reference, goland) or path to a case file (TOML).
     #[arg(long, global = true)]
     case: Option<String>,
     /// Override a case key: section.key=value (repeatable).
@@ -262,9 +262,25 @@ fn run(cli: Cli) -> Result<()> {
             };
             let r = calibrate::calibrate(&case, &settings)?;
             stallflutter::output::write_json(out.join("calibration.json"), &r)?;
-            for v in &r.verdicts {
-                println!("{}", serde_json::to_string(v)?);
+            let rows: Vec<Vec<String>> = r
+                .verdicts
+                .iter()
+                .map(|v| {
+                    vec![
+                        v.target.clone(),
+                        if v.met { "met" } else { "NOT met" }.to_string(),
+                        v.why.clone(),
+                    ]
+                })
+                .collect();
+            println!("best candidate (objective {:.3}):", r.best.objective);
+            for (key, value) in &r.best.settings {
+                println!("  {key} = {value}");
             }
+            print!(
+                "{}",
+                figures::text_table(&["target", "verdict", "ours against the target"], &rows)
+            );
             println!(
                 "{} evaluations in {:.0} s; wrote {}",
                 r.evaluations,
@@ -291,16 +307,21 @@ fn run(cli: Cli) -> Result<()> {
             spinner.finish_and_clear();
             let table =
                 stallflutter::report::write(&out, &r, stallflutter::report::DEVIATIONS_HTML)?;
-            println!(
-                "{:<64} {:<44} {:<22} difference",
-                "quantity", "paper", "stallflutter"
+            let rows: Vec<Vec<String>> = table
+                .iter()
+                .map(|c| {
+                    vec![
+                        c.quantity.clone(),
+                        c.paper.clone(),
+                        c.ours.clone(),
+                        c.difference.clone(),
+                    ]
+                })
+                .collect();
+            print!(
+                "{}",
+                figures::text_table(&["quantity", "paper", "stallflutter", "difference"], &rows)
             );
-            for c in &table {
-                println!(
-                    "{:<64} {:<44} {:<22} {}",
-                    c.quantity, c.paper, c.ours, c.difference
-                );
-            }
             println!(
                 "\nwrote {} (report.html, figures, CSV/JSON) in {:.0} s",
                 out.display(),
@@ -424,7 +445,29 @@ fn march(case: &Case, args: MarchArgs) -> Result<()> {
         if args.json {
             print_json(&rec)?;
         } else {
-            println!("U = {u} m/s over {} s: {:?}, mid-span RMS {:.3} mm, f = {:?} Hz, {} steps ({} rejected)", args.duration, rec.state, rec.rms_midspan_mm, rec.frequency_hz, run.steps, run.rejected);
+            let state = match rec.state {
+                time_march::Response::Rest => "rest",
+                time_march::Response::Lco => "lco",
+                time_march::Response::Diverged => "diverged",
+            };
+            let frequency = rec
+                .frequency_hz
+                .map_or("no dominant frequency".to_string(), |f| {
+                    format!("{f:.3} Hz")
+                });
+            println!(
+                "U = {u} m/s, {} s from the static state perturbed by {:.2}° of torsion: {state}",
+                args.duration,
+                settings.perturbation.to_degrees()
+            );
+            println!(
+                "mid-span mean {:.3} mm, RMS {:.3} mm; tip twist RMS {:.3}°; {frequency}; peak |α| {:.2}°",
+                rec.mean_midspan_mm, rec.rms_midspan_mm, rec.rms_tip_twist_deg, rec.peak_alpha_deg
+            );
+            if let Some(d) = &rec.divergence {
+                println!("diverged at t = {:.3} s: {}", d.time_s, d.reason);
+            }
+            println!("{} steps, {} rejected", run.steps, run.rejected);
         }
         if let Some(dir) = &args.out {
             figures::write_history(dir, u, &run.signals)?;

@@ -775,6 +775,35 @@ pub fn write_history(dir: &Path, speed: f64, s: &Signals) -> Result<(), FigureEr
 
 use crate::analysis::lco::LcoBranch;
 
+/// A plain-text table with columns as wide as their widest cell (the last column unpadded).
+pub fn text_table(header: &[&str], rows: &[Vec<String>]) -> String {
+    let width = |c: usize| {
+        rows.iter()
+            .filter_map(|r| r.get(c))
+            .map(|v| v.chars().count())
+            .chain(std::iter::once(header[c].chars().count()))
+            .max()
+            .unwrap_or(0)
+    };
+    let widths: Vec<usize> = (0..header.len()).map(width).collect();
+    let mut s = String::new();
+    let header: Vec<String> = header.iter().map(|h| h.to_string()).collect();
+    for row in std::iter::once(&header).chain(rows) {
+        let mut line = String::new();
+        for (c, cell) in row.iter().enumerate() {
+            if c + 1 == row.len() {
+                line.push_str(cell);
+            } else {
+                let pad = widths[c].saturating_sub(cell.chars().count());
+                line.push_str(cell);
+                line.extend(std::iter::repeat_n(' ', pad + 2));
+            }
+        }
+        let _ = writeln!(s, "{}", line.trim_end());
+    }
+    s
+}
+
 pub fn hb_table(b: &LcoBranch) -> String {
     let mut s = String::new();
     let _ = writeln!(

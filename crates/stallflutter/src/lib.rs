@@ -17,3 +17,13 @@ pub mod structure;
 
 pub use stallflutter_nl as nl;
 pub use stallflutter_ode as ode;
+
+/// The Rust examples of the documentation pages, compiled and run as doctests, so that every
+/// example in the docs is run by a test (the command examples: `stallflutter-cli/tests/docs.rs`).
+#[cfg(doctest)]
+pub mod docs {
+    #[doc = include_str!("../../../docs/calibration.md")]
+    pub struct Calibration;
+    #[doc = include_str!("../../../docs/guide.md")]
+    pub struct Guide;
+}

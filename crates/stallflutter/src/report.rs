@@ -384,16 +384,25 @@ figure{{margin:1em 0}}svg{{max-width:100%;height:auto}}pre{{background:#f4f4f4;p
 
 /// What deviates from the paper in the built-in case, and why (shown in the report).
 pub const DEVIATIONS_HTML: &str = "<ul>\
-<li><b>Unknown data.</b> The paper prints neither the structural damping nor the stall angle and slopes. \
-The built-in case uses the interim values of the specification (damping 0.02 bending / 0.0045 torsion, which \
-puts the linear flutter at 34.61 m/s; α<sub>st</sub> = 9°, a<sub>nL</sub> = 5.9, a<sub>nM</sub> = 0); see docs/calibration.md for the fit.</li>\
+<li><b>Unknown data, calibrated.</b> The paper prints neither the structural damping nor the stall angle and \
+slopes. The built-in case takes them from <code>stallflutter calibrate</code> (docs/calibration.md): damping \
+0.01875 bending / 0.004625 torsion, α<sub>st</sub> = 7.77° (C<sub>Lmax</sub> = 0.80), a<sub>nL</sub> = 8.9, \
+a<sub>nM</sub> = 0.375, the last two at the edge of what NACA 0012 data allow. The fit meets the paper's speeds \
+(flutter, HB band, time-marching jumps, bounded LCOs to 38 m/s) but not its amplitudes nor its mechanism.</li>\
 <li><b>Stall model variant.</b> Read literally (stall lift deficit at the quarter chord) the ONERA stall model \
-feeds the flap-2/torsion flutter instead of limiting it: no bounded LCO (section below). The built-in case lets \
-the deficit act at the elastic axis (the specification's reference LCO configuration), which bounds the LCO.</li>\
-<li><b>Mechanism.</b> In that configuration the hysteresis comes from the quadratic Hodges–Dowell coupling, and \
-stall only limits the cycle; the paper says stall alone gives the hysteresis (see the ablation).</li>\
-<li><b>Amplitudes.</b> The LCO amplitudes are large (tip twist RMS up to ≈ 29°, peak α above 40°) and the wing \
-diverges above ≈ 36 m/s (paper: bounded to 38.6 m/s).</li>\
+feeds the flap-2/torsion flutter instead of limiting it: no bounded LCO for any damping and stall data in the \
+physical range (section below). The built-in case lets the deficit act at the elastic axis, which is the same \
+as a nose-up moment break of 1.85 /rad about the quarter chord: not physical, but it bounds the LCO.</li>\
+<li><b>Mechanism.</b> The hysteresis comes from the quadratic Hodges–Dowell coupling; with a linear structure \
+stall alone gives an LCO but no hysteresis in time marching (HB band 0.05 m/s). The paper says stall alone gives \
+the hysteresis (see the ablation).</li>\
+<li><b>Amplitudes.</b> The LCOs are large: tip twist RMS 8–12°, peak α up to 24° (a wind-tunnel model would \
+show a few degrees). Above 36 m/s the cycle becomes quasi-periodic, dominated by the first flap mode at 2.45 Hz, \
+and stays bounded to 38 m/s.</li>\
 <li><b>Structural data.</b> The public reproductions of the wing data give a first flap frequency of 2.28 Hz \
 (Ref. 5: 2.47 computed, 2.55 measured); the static curve still agrees within 1.5 mm RMS.</li>\
+<li><b>Reference configuration.</b> The interim data of the specification (damping 0.02 / 0.0045, α<sub>st</sub> \
+= 9°, a<sub>nL</sub> = 5.9, a<sub>nM</sub> = 0, deficit at the elastic axis) are the built-in case \
+<code>tang-dowell-reference</code>: flutter 34.61 m/s, HB fold 33.13 m/s, tip twist RMS up to 29°, divergence \
+above 36 m/s.</li>\
 </ul>";
