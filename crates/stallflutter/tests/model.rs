@@ -311,3 +311,47 @@ fn tang_dowell_flutter_matches_the_independent_implementation() {
     .unwrap();
     assert!(rg.flutter_speed_m_s.is_none(), "{:?}", rg.flutter_speed_m_s);
 }
+
+/// Mode tracking must not depend on the sweep: the same branch at the same speed is the same
+/// eigenvalue whether the sweep steps by 0.5 or 1 m/s or starts at 30 m/s (the eigenvalues at a
+/// speed do not depend on the path; only the assignment to branches could). A 1 m/s sweep
+/// once assigned a heavily damped aerodynamic pair to torsion-1 at 25 m/s, and a sweep started
+/// at 30 m/s once lost flap-2.
+#[test]
+fn branch_tracking_does_not_depend_on_the_sweep() {
+    let case = Case::tang_dowell();
+    let base = Model::new(&case, 1.0).unwrap();
+    let grid = |a: f64, b: f64, h: f64| -> Vec<f64> {
+        let n = ((b - a) / h).round() as usize;
+        (0..=n).map(|i| a + h * i as f64).collect()
+    };
+    let s = FlutterSettings::default();
+    let fine = flutter::sweep(&base, &grid(1.0, 45.0, 0.5), &s).unwrap();
+    for speeds in [grid(1.0, 45.0, 1.0), grid(30.0, 40.0, 1.0)] {
+        let coarse = flutter::sweep(&base, &speeds, &s).unwrap();
+        assert_eq!(coarse.flutter_speed_m_s, fine.flutter_speed_m_s);
+        for (bc, bf) in coarse.branches.iter().zip(&fine.branches) {
+            assert_eq!(bc.kind, bf.kind);
+            // Every tracked in-range branch point of the fine sweep below 40 m/s is tracked
+            // by the coarse one too, with the same eigenvalue.
+            for p in bf
+                .points
+                .iter()
+                .filter(|p| speeds.contains(&p.speed_m_s) && p.speed_m_s <= 40.0)
+            {
+                let q = bc
+                    .points
+                    .iter()
+                    .find(|q| q.speed_m_s == p.speed_m_s)
+                    .unwrap_or_else(|| panic!("{} lost at {} m/s", bc.kind, p.speed_m_s));
+                assert!(
+                    (q.frequency_hz - p.frequency_hz).abs() < 1e-6 * p.frequency_hz
+                        && (q.damping_ratio - p.damping_ratio).abs() < 1e-6,
+                    "{} at {} m/s: {q:?} vs {p:?}",
+                    bc.kind,
+                    p.speed_m_s
+                );
+            }
+        }
+    }
+}

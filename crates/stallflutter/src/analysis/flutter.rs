@@ -135,16 +135,18 @@ fn oscillatory(pairs: Vec<EigenPair>) -> Vec<EigenPair> {
         .collect()
 }
 
-/// Greedy assignment: each reference (shape, circular frequency) takes the unused candidate
-/// with the best score, MAC of the structural part discounted by the frequency change, so that
-/// an aerodynamic-state pair that happens to move the structure in a similar shape does not
+/// Greedy assignment: each reference (shape, eigenvalue) takes the unused candidate with the
+/// best score, MAC of the structural part discounted by the relative distance of the
+/// eigenvalues |λ − λ_ref|/|λ_ref|. The distance includes the damping: an aerodynamic-state
+/// pair that happens to move the structure in a similar shape, at a similar frequency, but
+/// heavily damped (ζ ≈ 0.6, seen crossing torsion-1 at 25 m/s in a 1 m/s sweep) does not
 /// capture a structural branch.
-fn assign(refs: &[Vec<c64>], ref_omega: &[f64], cands: &[EigenPair]) -> Vec<Option<usize>> {
+fn assign(refs: &[Vec<c64>], ref_value: &[c64], cands: &[EigenPair]) -> Vec<Option<usize>> {
     let mut used = vec![false; cands.len()];
     let mut scores: Vec<(f64, usize, usize)> = Vec::new();
     for (r, shape) in refs.iter().enumerate() {
         for (c, p) in cands.iter().enumerate() {
-            let shift = (p.value.im / ref_omega[r]).ln().abs();
+            let shift = (p.value - ref_value[r]).norm() / ref_value[r].norm();
             scores.push((mac(shape, &p.shape) * (-2.0 * shift).exp(), r, c));
         }
     }
@@ -229,9 +231,9 @@ pub fn sweep(
         .iter()
         .map(|m| m.shape.iter().map(|&v| c64::new(v, 0.0)).collect())
         .collect();
-    let mut ref_omega: Vec<f64> = vacuo
+    let mut ref_value: Vec<c64> = vacuo
         .iter()
-        .map(|m| 2.0 * std::f64::consts::PI * m.frequency_hz)
+        .map(|m| c64::new(0.0, 2.0 * std::f64::consts::PI * m.frequency_hz))
         .collect();
     let mut branches: Vec<Branch> = names
         .iter()
@@ -246,17 +248,38 @@ pub fn sweep(
     let mut divergence: Option<f64> = None;
     // Previous speed's growth rates for crossing detection.
     let mut prev: Option<Previous> = None;
-    for &u in speeds {
+    // The branches are named and tracked from the in-vacuo modes; a sweep that starts well above
+    // U = 0 first follows them up to its first speed in steps of at most LEAD_IN_STEP (not
+    // recorded), because one jump from U = 0 to, say, 30 m/s can move an eigenvalue too far
+    // for the tracking score (flap-2 was lost that way).
+    const LEAD_IN_STEP: f64 = 1.0;
+    let first = speeds.first().copied().unwrap_or(0.0);
+    let lead_in_steps = (first / LEAD_IN_STEP).ceil() as usize;
+    let lead_in = (1..lead_in_steps).map(|k| k as f64 * first / lead_in_steps as f64);
+    for (u, recorded) in lead_in
+        .map(|u| (u, false))
+        .chain(speeds.iter().map(|&u| (u, true)))
+    {
         let Some((_m, _x, pairs)) = analyse(base, &mut tracker, u)? else {
             break;
         };
+        if !recorded {
+            let osc = oscillatory(pairs);
+            for (b, c) in assign(&refs, &ref_value, &osc).into_iter().enumerate() {
+                if let Some(c) = c {
+                    refs[b] = osc[c].shape.clone();
+                    ref_value[b] = osc[c].value;
+                }
+            }
+            continue;
+        }
         let max_real = pairs
             .iter()
             .filter(|p| p.value.im.abs() <= 1e-8 * p.value.norm().max(1.0))
             .map(|p| p.value.re)
             .fold(f64::NEG_INFINITY, f64::max);
         let osc = oscillatory(pairs);
-        let chosen = assign(&refs, &ref_omega, &osc);
+        let chosen = assign(&refs, &ref_value, &osc);
         let mut growth = vec![f64::NEG_INFINITY; refs.len()];
         for (b, c) in chosen.iter().enumerate() {
             if let Some(c) = *c {
@@ -272,7 +295,7 @@ pub fn sweep(
                     p.value.re
                 };
                 refs[b] = p.shape.clone();
-                ref_omega[b] = p.value.im;
+                ref_value[b] = p.value;
             }
         }
         if let Some(Previous {
