@@ -103,6 +103,10 @@ pub enum Nonlinearity {
 #[serde(deny_unknown_fields)]
 pub struct StructureSettings {
     pub nonlinearity: Nonlinearity,
+    /// Multiplies ΔEI = EI_chord − EI_flap in the second-order bending–torsion coupling
+    /// (the U₃ term, spec §3.1): 1 is Hodges–Dowell, −1 flips its sign, 0 drops it. A
+    /// calibration candidate for the paper's structural model (spec §9), not a physical datum.
+    pub coupling_scale: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -578,6 +582,13 @@ pub fn validate(c: &Case) -> Result<(), CaseError> {
         return Err(invalid("name", "\"\"", "must not be empty"));
     }
     let w = &c.wing;
+    within(
+        "structure.coupling_scale",
+        c.structure.coupling_scale,
+        -10.0,
+        10.0,
+        "must lie in [-10, 10] (a multiplier of the Hodges–Dowell coupling; 1 is the theory)",
+    )?;
     positive("wing.span", w.span)?;
     positive("wing.chord", w.chord)?;
     within(

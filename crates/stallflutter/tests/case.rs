@@ -138,6 +138,7 @@ fn non_physical_values_are_named_with_the_reason() {
         ("aero.lift.lambda=0", "aero.lift.alpha"),
         ("aero.lift.lambda=-0.1", "aero.lift.lambda"),
         ("wing.span=nan", "wing.span"),
+        ("structure.coupling_scale=40", "structure.coupling_scale"),
     ];
     for (set, key) in cases {
         let e = err_set(&[set]);

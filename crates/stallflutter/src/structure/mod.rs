@@ -327,8 +327,9 @@ impl Structure {
             for a in 0..nphi {
                 for b in 0..nv {
                     for c in 0..nw {
-                        t3[(a * nv + b) * nw + c] =
-                            dei * integrate(&|q| theta(q, a, 0) * psi(q, b, 2) * psi(q, c, 2));
+                        t3[(a * nv + b) * nw + c] = case.structure.coupling_scale
+                            * dei
+                            * integrate(&|q| theta(q, a, 0) * psi(q, b, 2) * psi(q, c, 2));
                     }
                 }
             }
