@@ -5,8 +5,9 @@
 //! re-derives the physics. The strip kinematics are those of spec §4.1, the loads §4.6; the
 //! per-strip ONERA equations come from [`crate::aero`], the structure from [`crate::structure`].
 
-use crate::aero::{AeroParams, StripJacobian};
+use crate::aero::{AeroParams, StripJacobian, JAC_COLS};
 use crate::case::{Case, StallModel};
+use crate::nl::floquet::SparseRows;
 use crate::structure::{Structure, StructureError};
 use faer::linalg::solvers::DenseSolveCore;
 use faer::{Mat, MatMut};
@@ -89,6 +90,17 @@ pub struct Workspace {
     force: Vec<f64>,
     elastic: Vec<f64>,
     jac: StripJacobian,
+}
+
+/// Scratch space for [`Model::explicit_jacobian_rows`].
+#[derive(Debug, Clone)]
+pub struct JacobianScratch {
+    /// K_t (n × n).
+    kt: Mat<f64>,
+    /// The Ẋ rows of ∂f/∂y before A⁻¹, row-major n × dim.
+    force_rows: Vec<f64>,
+    /// Per strip: ∂(strip rates, coefficients)/∂[α, φ̇, states].
+    strips: Vec<StripJacobian>,
 }
 
 impl Model {
@@ -481,6 +493,154 @@ impl Model {
         let scaled = &self.mass_eff_inv * &rows;
         jf.as_mut().submatrix_mut(n, 0, n, dim).copy_from(&scaled);
         jf
+    }
+
+    /// Scratch space for [`Model::explicit_jacobian_rows`].
+    pub fn jacobian_scratch(&self) -> JacobianScratch {
+        JacobianScratch {
+            kt: Mat::zeros(self.n(), self.n()),
+            force_rows: vec![0.0; self.n() * self.dim()],
+            strips: vec![StripJacobian::default(); self.strips.len()],
+        }
+    }
+
+    /// J = A⁻¹ ∂f/∂y (the matrix of [`Model::explicit_jacobian`]) by rows without its exact
+    /// zeros, for repeated products with it (the monodromy integration, spec §6.4); allocates
+    /// nothing once `scratch` and `out` have their sizes.
+    ///
+    /// The rows of X are [0 I 0]; the rows of Ẋ are dense (A⁻¹ mixes the generalised forces);
+    /// a strip's rows touch X and Ẋ only through its α = θ0 + t·X − n·Ẋ/U and φ̇ = t·Ẋ
+    /// (spec §4.1) and otherwise only its own states (spec §4.5): ≈ 1000 of the 3844 entries
+    /// of the built-in wing.
+    pub fn explicit_jacobian_rows(
+        &self,
+        y: &[f64],
+        gates: Option<&[bool]>,
+        scratch: &mut JacobianScratch,
+        out: &mut SparseRows,
+    ) {
+        let n = self.n();
+        let ns = self.ns();
+        let dim = self.dim();
+        if out.ncols() != dim {
+            *out = SparseRows::new(dim);
+        }
+        out.clear();
+        if scratch.kt.nrows() != n || scratch.force_rows.len() != n * dim {
+            *scratch = self.jacobian_scratch();
+        }
+        scratch
+            .strips
+            .resize(self.strips.len(), StripJacobian::default());
+        let JacobianScratch {
+            kt,
+            force_rows: fr,
+            strips: strip_jac,
+        } = scratch;
+        let (x, rest) = y.split_at(n);
+        let (xd, aero_states) = rest.split_at(n);
+        let u = self.speed;
+
+        // Rows of X: Ẋ.
+        for r in 0..n {
+            out.push(n + r, 1.0);
+            out.end_row();
+        }
+
+        // ∂f/∂y of the Ẋ rows (spec §5): −K_t, −C and the strip loads (spec §4.6).
+        self.structure.tangent_stiffness(x, kt.as_mut());
+        for (r, row) in fr.chunks_exact_mut(dim).enumerate() {
+            row.fill(0.0);
+            for c in 0..n {
+                row[c] = -kt[(r, c)];
+                row[n + c] = -self.damping_rows[r * n + c];
+            }
+        }
+        let qc = self.q * self.chord;
+        let (e_q, e_s, c) = (self.aero.e_q, self.aero.e_s, self.chord);
+        for (i, s) in self.strips.iter().enumerate() {
+            let k = self.kinematics(i, x, xd);
+            let gate = gates.is_none_or(|g| g[i]);
+            let off = i * ns;
+            let jac = &mut strip_jac[i];
+            self.aero.strip_jacobian(
+                self.tau,
+                k.alpha,
+                k.phi_dot,
+                gate,
+                &aero_states[off..off + ns],
+                jac,
+            );
+            // ∂(L, M_ea)/∂[α, φ̇, states] (spec §4.6), as in `jacobian`.
+            let mut dload = [[0.0f64; 2]; JAC_COLS];
+            for (v, d) in dload.iter_mut().enumerate().take(2 + ns) {
+                let dcl1 = jac.d_coeffs[0][v]
+                    + if v == 1 {
+                        self.tau * self.aero.lift.s
+                    } else {
+                        0.0
+                    };
+                let dcm = jac.d_coeffs[1][v]
+                    + jac.d_coeffs[3][v]
+                    + if v == 1 {
+                        self.tau * self.aero.moment.s
+                    } else {
+                        0.0
+                    };
+                let dcl2 = jac.d_coeffs[2][v];
+                *d = [qc * (dcl1 + dcl2), qc * (c * dcm + e_q * dcl1 + e_s * dcl2)];
+            }
+            // Chain rule through α (t on X, −n/U on Ẋ) and φ̇ (t on Ẋ), spec §4.1.
+            for (r, row) in fr.chunks_exact_mut(dim).enumerate() {
+                let (gl, gm) = (s.lift_load[r], s.moment_load[r]);
+                if gl == 0.0 && gm == 0.0 {
+                    continue;
+                }
+                let g_alpha = gl * dload[0][0] + gm * dload[0][1];
+                let g_rate = gl * dload[1][0] + gm * dload[1][1];
+                for col in 0..n {
+                    let da = -s.normal[col] / u;
+                    row[col] += g_alpha * s.twist[col];
+                    row[n + col] += g_alpha * da + g_rate * s.twist[col];
+                }
+                for b in 0..ns {
+                    row[2 * n + off + b] += gl * dload[2 + b][0] + gm * dload[2 + b][1];
+                }
+            }
+        }
+
+        // Rows of Ẋ: (M − M_a)⁻¹ ∂f/∂y (spec §4.5).
+        for inv_row in self.mass_eff_inv_rows.chunks_exact(n) {
+            for col in 0..dim {
+                let v: f64 = inv_row
+                    .iter()
+                    .zip(fr.chunks_exact(dim))
+                    .map(|(a, row)| a * row[col])
+                    .sum();
+                out.push(col, v);
+            }
+            out.end_row();
+        }
+
+        // Strip rows (spec §4.5 through §4.1).
+        for (i, s) in self.strips.iter().enumerate() {
+            let jac = &strip_jac[i];
+            let off = i * ns;
+            for a in 0..ns {
+                let (d_alpha, d_rate) = (jac.d_state[a][0], jac.d_state[a][1]);
+                for col in 0..n {
+                    out.push(col, d_alpha * s.twist[col]);
+                }
+                for col in 0..n {
+                    let da = -s.normal[col] / u;
+                    out.push(n + col, d_alpha * da + d_rate * s.twist[col]);
+                }
+                for b in 0..ns {
+                    out.push(2 * n + off + b, jac.d_state[a][2 + b]);
+                }
+                out.end_row();
+            }
+        }
     }
 
     /// Full state at rest at structural position `x`: Ẋ = 0, strip states steady (§4.5).

@@ -258,7 +258,7 @@ use crate::model::ModelError;
 use crate::nl::continuation::{
     continue_branch, ContinuationError, ContinuationSettings, Event, Start, StartDirection,
 };
-use faer::Mat;
+use crate::nl::floquet::{MonodromyRk4, SparseRows};
 use std::ops::ControlFlow;
 
 #[derive(Debug, thiserror::Error)]
@@ -438,23 +438,28 @@ pub fn floquet_along(
 ) -> Result<FloquetLabel, String> {
     let dim = model.dim();
     let steps = (orbit.states.len() - 1) / 2;
-    let h = period / steps as f64;
-    let mut phi = Mat::<f64>::identity(dim, dim);
-    let j_at = |k: usize| model.explicit_jacobian(&orbit.states[k], Some(&orbit.gates[k]));
-    let mut j0 = j_at(0);
-    for s in 0..steps {
-        let jm = j_at(2 * s + 1);
-        let j1 = j_at(2 * s + 2);
-        let k1 = &j0 * &phi;
-        let p2 = &phi + &k1 * (0.5 * h);
-        let k2 = &jm * &p2;
-        let p3 = &phi + &k2 * (0.5 * h);
-        let k3 = &jm * &p3;
-        let p4 = &phi + &k3 * h;
-        let k4 = &j1 * &p4;
-        phi = &phi + (&k1 + &k2 * 2.0 + &k3 * 2.0 + &k4) * (h / 6.0);
-        j0 = j1;
+    if steps == 0 || orbit.gates.len() != orbit.states.len() {
+        return Err("the orbit needs 2 steps + 1 samples with their gates".into());
     }
+    let h = period / steps as f64;
+    // J by rows without its zeros (a quarter of the entries) and an allocation-free RK4 on
+    // the rows of Φ: the products J·Φ are the cost (spec §6.4).
+    let mut scratch = model.jacobian_scratch();
+    let mut j0 = SparseRows::new(dim);
+    let mut jm = SparseRows::new(dim);
+    let mut j1 = SparseRows::new(dim);
+    let mut rk = MonodromyRk4::new(dim);
+    let mut j_at = |k: usize, out: &mut SparseRows| {
+        model.explicit_jacobian_rows(&orbit.states[k], Some(&orbit.gates[k]), &mut scratch, out)
+    };
+    j_at(0, &mut j0);
+    for s in 0..steps {
+        j_at(2 * s + 1, &mut jm);
+        j_at(2 * s + 2, &mut j1);
+        rk.step(h, &j0, &jm, &j1).map_err(|e| e.to_string())?;
+        std::mem::swap(&mut j0, &mut j1);
+    }
+    let phi = rk.fundamental();
     let mu = phi
         .eigenvalues()
         .map_err(|e| format!("eigenvalues of the monodromy matrix: {e:?}"))?;
