@@ -191,13 +191,16 @@ pub fn padded_stride(dim: usize) -> usize {
 /// with the fundamental matrix are the cost of a monodromy integration (spec §6.4). Built row
 /// by row ([`push`](Self::push), [`end_row`](Self::end_row)) or from a dense matrix; the
 /// storage is kept across refills, so refilling does not allocate once it has grown.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct SparseRows {
     ncols: usize,
     /// Row r holds entries start[r]..start[r + 1].
     start: Vec<usize>,
+    /// Entries 0..len are stored; the rest is capacity (written before it is counted, so that
+    /// dropping a zero is not a branch).
     index: Vec<usize>,
     value: Vec<f64>,
+    len: usize,
     /// A column ≥ `ncols` was pushed: products report it instead of reading out of range.
     bad_column: bool,
 }
@@ -210,44 +213,72 @@ impl SparseRows {
             start: vec![0],
             index: Vec::new(),
             value: Vec::new(),
+            len: 0,
             bad_column: false,
         }
     }
 
     /// Remove every row (the storage is kept).
+    #[inline]
     pub fn clear(&mut self) {
         self.start.truncate(1);
-        self.index.clear();
-        self.value.clear();
+        self.len = 0;
         self.bad_column = false;
     }
 
     /// Add entry (current row, `col`) = `value` to the row being built; exact zeros are dropped
     /// (a NaN is kept, so that it propagates).
+    #[inline]
     pub fn push(&mut self, col: usize, value: f64) {
-        if value != 0.0 {
-            self.bad_column |= col >= self.ncols;
-            self.index.push(col);
-            self.value.push(value);
+        if self.len == self.index.len() {
+            self.index.push(0);
+            self.value.push(0.0);
         }
+        self.index[self.len] = col;
+        self.value[self.len] = value;
+        let keep = value != 0.0;
+        self.bad_column |= keep & (col >= self.ncols);
+        self.len += keep as usize;
+    }
+
+    /// Add entries (current row, `first_col` + j) = `values[j]` to the row being built, dropping
+    /// exact zeros (the fast way to fill a row from a dense run).
+    #[inline]
+    pub fn extend_row(&mut self, first_col: usize, values: &[f64]) {
+        let end = self.len + values.len();
+        if self.index.len() < end {
+            self.index.resize(end, 0);
+            self.value.resize(end, 0.0);
+        }
+        let mut w = self.len;
+        for (j, &v) in values.iter().enumerate() {
+            self.index[w] = first_col + j;
+            self.value[w] = v;
+            w += (v != 0.0) as usize;
+        }
+        self.bad_column |= w > self.len && first_col + values.len() > self.ncols;
+        self.len = w;
     }
 
     /// Close the row being built.
+    #[inline]
     pub fn end_row(&mut self) {
-        self.start.push(self.index.len());
+        self.start.push(self.len);
     }
 
+    #[inline]
     pub fn nrows(&self) -> usize {
         self.start.len() - 1
     }
 
+    #[inline]
     pub fn ncols(&self) -> usize {
         self.ncols
     }
 
     /// Stored (non-zero) entries.
     pub fn nnz(&self) -> usize {
-        self.index.len()
+        self.len
     }
 
     /// The entries (column, value) of row `r` (none past the last row).
@@ -293,11 +324,12 @@ impl SparseRows {
     /// `stride` entries.
     pub fn mul_rows(&self, z: &[f64], stride: usize, out: &mut [f64]) -> Result<(), FloquetError> {
         self.check(z.len(), out.len(), stride)?;
-        Arch::new().dispatch(MulRows {
+        Arch::new().dispatch(RowKernel {
             a: self,
-            z,
+            src: z,
             stride,
-            out,
+            cols: (0, stride),
+            epilogue: Epilogue::Store(out),
         });
         Ok(())
     }
@@ -324,139 +356,146 @@ impl SparseRows {
     }
 }
 
-/// The SIMD kernel of [`SparseRows::mul_rows`]: each output row is a linear combination of
-/// rows of z, accumulated in registers one block of `ROW_BLOCK` entries at a time (one load
-/// per term and entry, one store per entry).
-struct MulRows<'a> {
-    a: &'a SparseRows,
-    z: &'a [f64],
-    stride: usize,
-    out: &'a mut [f64],
+/// What a row kernel does with each block of k = B·src it computes (in registers).
+enum Epilogue<'a> {
+    /// out = k (a plain product).
+    Store(&'a mut [f64]),
+    /// An inner RK4 stage: acc = α k (`first`) or acc += α k, and p = z + β k.
+    Stage {
+        acc: &'a mut [f64],
+        z: &'a [f64],
+        p: &'a mut [f64],
+        alpha: f64,
+        beta: f64,
+        first: bool,
+    },
+    /// The last RK4 stage: z += γ (acc + k).
+    Finish {
+        acc: &'a [f64],
+        z: &'a mut [f64],
+        gamma: f64,
+    },
 }
 
-impl WithSimd for MulRows<'_> {
+/// The SIMD kernel of the products B·src: each row of k is a linear combination of rows of
+/// src, accumulated in registers one block of `ROW_BLOCK` entries at a time (one load per term
+/// and entry), then handed to the [`Epilogue`] without being stored.
+struct RowKernel<'a> {
+    a: &'a SparseRows,
+    src: &'a [f64],
+    stride: usize,
+    /// The columns [start, end) of every row that this call computes.
+    cols: (usize, usize),
+    epilogue: Epilogue<'a>,
+}
+
+impl WithSimd for RowKernel<'_> {
     type Output = ();
 
     #[inline(always)]
     fn with_simd<S: Simd>(self, simd: S) {
-        let MulRows { a, z, stride, out } = self;
+        let RowKernel {
+            a,
+            src,
+            stride,
+            cols,
+            mut epilogue,
+        } = self;
         let lanes = S::F64_LANES;
+        let nv = ROW_BLOCK / lanes;
+        let vector_blocks = ROW_BLOCK % lanes == 0 && nv <= 8;
         let zero = simd.splat_f64s(0.0);
-        for (r, orow) in out.chunks_exact_mut(stride).take(a.nrows()).enumerate() {
+        for r in 0..a.nrows() {
             let terms = a.start[r]..a.start[r + 1];
-            let mut c0 = 0;
-            // Whole register blocks: 32 entries are 8 AVX2 registers.
-            while c0 + ROW_BLOCK <= stride && ROW_BLOCK % lanes == 0 && ROW_BLOCK / lanes <= 8 {
-                let nv = ROW_BLOCK / lanes;
-                let mut acc = [zero; 8];
+            let row = r * stride;
+            let mut c0 = cols.0;
+            while vector_blocks && c0 + ROW_BLOCK <= cols.1 {
+                let mut k = [zero; 8];
                 for t in terms.clone() {
                     let cv = simd.splat_f64s(a.value[t]);
-                    let src = &z[a.index[t] * stride + c0..][..ROW_BLOCK];
-                    let (sv, _) = S::as_simd_f64s(src);
-                    for (acc, s) in acc[..nv].iter_mut().zip(sv) {
-                        *acc = simd.mul_add_f64s(cv, *s, *acc);
+                    let off = a.index[t] * stride + c0;
+                    let (sv, _) = S::as_simd_f64s(&src[off..off + ROW_BLOCK]);
+                    for (k, s) in k[..nv].iter_mut().zip(sv) {
+                        *k = simd.mul_add_f64s(cv, *s, *k);
                     }
                 }
-                let (ov, _) = S::as_mut_simd_f64s(&mut orow[c0..c0 + ROW_BLOCK]);
-                ov.copy_from_slice(&acc[..nv]);
+                let span = row + c0..row + c0 + ROW_BLOCK;
+                let k = &k[..nv];
+                match &mut epilogue {
+                    Epilogue::Store(out) => {
+                        let (ov, _) = S::as_mut_simd_f64s(&mut out[span]);
+                        ov.copy_from_slice(k);
+                    }
+                    Epilogue::Stage {
+                        acc,
+                        z,
+                        p,
+                        alpha,
+                        beta,
+                        first,
+                    } => {
+                        let (al, be) = (simd.splat_f64s(*alpha), simd.splat_f64s(*beta));
+                        let (av, _) = S::as_mut_simd_f64s(&mut acc[span.clone()]);
+                        let (pv, _) = S::as_mut_simd_f64s(&mut p[span.clone()]);
+                        let (zv, _) = S::as_simd_f64s(&z[span]);
+                        for (((a, p), z), k) in av.iter_mut().zip(pv).zip(zv).zip(k) {
+                            let base = if *first { zero } else { *a };
+                            *a = simd.mul_add_f64s(al, *k, base);
+                            *p = simd.mul_add_f64s(be, *k, *z);
+                        }
+                    }
+                    Epilogue::Finish { acc, z, gamma } => {
+                        let g = simd.splat_f64s(*gamma);
+                        let (av, _) = S::as_simd_f64s(&acc[span.clone()]);
+                        let (zv, _) = S::as_mut_simd_f64s(&mut z[span]);
+                        for ((z, a), k) in zv.iter_mut().zip(av).zip(k) {
+                            *z = simd.mul_add_f64s(g, simd.add_f64s(*a, *k), *z);
+                        }
+                    }
+                }
                 c0 += ROW_BLOCK;
             }
-            // Remainder (unpadded strides, or a scalar fallback with odd lane counts).
-            for c in c0..stride {
-                let mut s = 0.0;
+            // Remainder (unpadded strides, or lane counts that do not divide the block).
+            for c in c0..cols.1 {
+                let mut k = 0.0;
                 for t in terms.clone() {
-                    s += a.value[t] * z[a.index[t] * stride + c];
+                    k += a.value[t] * src[a.index[t] * stride + c];
                 }
-                orow[c] = s;
+                let i = row + c;
+                match &mut epilogue {
+                    Epilogue::Store(out) => out[i] = k,
+                    Epilogue::Stage {
+                        acc,
+                        z,
+                        p,
+                        alpha,
+                        beta,
+                        first,
+                    } => {
+                        let base = if *first { 0.0 } else { acc[i] };
+                        acc[i] = base + *alpha * k;
+                        p[i] = z[i] + *beta * k;
+                    }
+                    Epilogue::Finish { acc, z, gamma } => z[i] += *gamma * (acc[i] + k),
+                }
             }
-        }
-    }
-}
-
-/// acc += α k and p = z + β k in one pass (the RK4 stage updates).
-struct Stage<'a> {
-    acc: &'a mut [f64],
-    p: &'a mut [f64],
-    z: &'a [f64],
-    k: &'a [f64],
-    alpha: f64,
-    beta: f64,
-    /// First stage: acc = α k instead of acc += α k.
-    replace: bool,
-}
-
-impl WithSimd for Stage<'_> {
-    type Output = ();
-
-    #[inline(always)]
-    fn with_simd<S: Simd>(self, simd: S) {
-        let Stage {
-            acc,
-            p,
-            z,
-            k,
-            alpha,
-            beta,
-            replace,
-        } = self;
-        let (av, at) = S::as_mut_simd_f64s(acc);
-        let (pv, pt) = S::as_mut_simd_f64s(p);
-        let (zv, zt) = S::as_simd_f64s(z);
-        let (kv, kt) = S::as_simd_f64s(k);
-        let (al, be) = (simd.splat_f64s(alpha), simd.splat_f64s(beta));
-        let zero = simd.splat_f64s(0.0);
-        for (((a, p), z), k) in av.iter_mut().zip(pv).zip(zv).zip(kv) {
-            let base = if replace { zero } else { *a };
-            *a = simd.mul_add_f64s(al, *k, base);
-            *p = simd.mul_add_f64s(be, *k, *z);
-        }
-        for (((a, p), z), k) in at.iter_mut().zip(pt).zip(zt).zip(kt) {
-            let base = if replace { 0.0 } else { *a };
-            *a = base + alpha * k;
-            *p = z + beta * k;
-        }
-    }
-}
-
-/// z += α acc.
-struct Axpy<'a> {
-    z: &'a mut [f64],
-    acc: &'a [f64],
-    alpha: f64,
-}
-
-impl WithSimd for Axpy<'_> {
-    type Output = ();
-
-    #[inline(always)]
-    fn with_simd<S: Simd>(self, simd: S) {
-        let Axpy { z, acc, alpha } = self;
-        let (zv, zt) = S::as_mut_simd_f64s(z);
-        let (av, at) = S::as_simd_f64s(acc);
-        let al = simd.splat_f64s(alpha);
-        for (z, a) in zv.iter_mut().zip(av) {
-            *z = simd.mul_add_f64s(al, *a, *z);
-        }
-        for (z, a) in zt.iter_mut().zip(at) {
-            *z += alpha * a;
         }
     }
 }
 
 /// The fundamental matrix Z(t) of ż = B(t) z, Z(0) = I, by classical RK4 with B given at the
 /// start, middle and end of each step (spec §6.4). Z is kept by rows (row-major, rows padded to
-/// [`padded_stride`]) so that each product B·Z is a set of row combinations; a step allocates
-/// nothing.
+/// [`padded_stride`]) so that each product B·Z is a set of row combinations, and each stage's
+/// update is applied while its product is still in registers; a step allocates nothing.
 #[derive(Debug, Clone)]
 pub struct MonodromyRk4 {
     dim: usize,
     stride: usize,
     z: Vec<f64>,
-    /// Stage argument Z + c h k.
-    p: Vec<f64>,
-    /// Stage slope B·p.
-    k: Vec<f64>,
-    /// k1 + 2 k2 + 2 k3 + k4.
+    /// Stage arguments Z + c h k (two, so that a stage never overwrites its own input).
+    pa: Vec<f64>,
+    pb: Vec<f64>,
+    /// k1 + 2 k2 + 2 k3.
     acc: Vec<f64>,
 }
 
@@ -468,8 +507,8 @@ impl MonodromyRk4 {
             dim,
             stride,
             z: vec![0.0; dim * stride],
-            p: vec![0.0; dim * stride],
-            k: vec![0.0; dim * stride],
+            pa: vec![0.0; dim * stride],
+            pb: vec![0.0; dim * stride],
             acc: vec![0.0; dim * stride],
         };
         rk.reset();
@@ -509,40 +548,47 @@ impl MonodromyRk4 {
                     },
                 });
             }
-            b.check(self.z.len(), self.k.len(), self.stride)?;
+            b.check(self.z.len(), self.z.len(), self.stride)?;
         }
         let arch = Arch::new();
         let stride = self.stride;
-        let MonodromyRk4 { z, p, k, acc, .. } = self;
-        let stages = [
-            (b0, 1.0, 0.5 * h),
-            (bm, 2.0, 0.5 * h),
-            (bm, 2.0, h),
-            (b1, 1.0, 0.0),
-        ];
-        for (i, (b, alpha, beta)) in stages.into_iter().enumerate() {
-            let src: &[f64] = if i == 0 { &z[..] } else { &p[..] };
-            arch.dispatch(MulRows {
-                a: b,
-                z: src,
+        let MonodromyRk4 { z, pa, pb, acc, .. } = self;
+        // Column block by column block (the columns of Z evolve independently): the four
+        // stages of one block keep their rows of Z, the stage arguments and the sum in cache.
+        for c0 in (0..stride).step_by(ROW_BLOCK) {
+            let cols = (c0, (c0 + ROW_BLOCK).min(stride));
+            let stage =
+                |a, src: &[f64], z: &[f64], p: &mut [f64], acc: &mut [f64], alpha, beta, first| {
+                    arch.dispatch(RowKernel {
+                        a,
+                        src,
+                        stride,
+                        cols,
+                        epilogue: Epilogue::Stage {
+                            acc,
+                            z,
+                            p,
+                            alpha,
+                            beta,
+                            first,
+                        },
+                    })
+                };
+            stage(b0, z, z, pa, acc, 1.0, 0.5 * h, true);
+            stage(bm, pa, z, pb, acc, 2.0, 0.5 * h, false);
+            stage(bm, pb, z, pa, acc, 2.0, h, false);
+            arch.dispatch(RowKernel {
+                a: b1,
+                src: pa,
                 stride,
-                out: k,
-            });
-            arch.dispatch(Stage {
-                acc,
-                p,
-                z,
-                k,
-                alpha,
-                beta,
-                replace: i == 0,
+                cols,
+                epilogue: Epilogue::Finish {
+                    acc,
+                    z,
+                    gamma: h / 6.0,
+                },
             });
         }
-        arch.dispatch(Axpy {
-            z,
-            acc,
-            alpha: h / 6.0,
-        });
         Ok(())
     }
 

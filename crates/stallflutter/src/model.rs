@@ -99,6 +99,8 @@ pub struct JacobianScratch {
     kt: Mat<f64>,
     /// The Ẋ rows of ∂f/∂y before A⁻¹, row-major n × dim.
     force_rows: Vec<f64>,
+    /// One row of J (and a strip's −n/U).
+    accel: Vec<f64>,
     /// Per strip: ∂(strip rates, coefficients)/∂[α, φ̇, states].
     strips: Vec<StripJacobian>,
 }
@@ -500,6 +502,7 @@ impl Model {
         JacobianScratch {
             kt: Mat::zeros(self.n(), self.n()),
             force_rows: vec![0.0; self.n() * self.dim()],
+            accel: vec![0.0; self.dim()],
             strips: vec![StripJacobian::default(); self.strips.len()],
         }
     }
@@ -526,7 +529,10 @@ impl Model {
             *out = SparseRows::new(dim);
         }
         out.clear();
-        if scratch.kt.nrows() != n || scratch.force_rows.len() != n * dim {
+        if scratch.kt.nrows() != n
+            || scratch.force_rows.len() != n * dim
+            || scratch.accel.len() != dim
+        {
             *scratch = self.jacobian_scratch();
         }
         scratch
@@ -535,6 +541,7 @@ impl Model {
         let JacobianScratch {
             kt,
             force_rows: fr,
+            accel,
             strips: strip_jac,
         } = scratch;
         let (x, rest) = y.split_at(n);
@@ -591,6 +598,9 @@ impl Model {
                 *d = [qc * (dcl1 + dcl2), qc * (c * dcm + e_q * dcl1 + e_s * dcl2)];
             }
             // Chain rule through α (t on X, −n/U on Ẋ) and φ̇ (t on Ẋ), spec §4.1.
+            for (d, nc) in accel[..n].iter_mut().zip(&s.normal) {
+                *d = -nc / u;
+            }
             for (r, row) in fr.chunks_exact_mut(dim).enumerate() {
                 let (gl, gm) = (s.lift_load[r], s.moment_load[r]);
                 if gl == 0.0 && gm == 0.0 {
@@ -599,9 +609,8 @@ impl Model {
                 let g_alpha = gl * dload[0][0] + gm * dload[0][1];
                 let g_rate = gl * dload[1][0] + gm * dload[1][1];
                 for col in 0..n {
-                    let da = -s.normal[col] / u;
                     row[col] += g_alpha * s.twist[col];
-                    row[n + col] += g_alpha * da + g_rate * s.twist[col];
+                    row[n + col] += g_alpha * accel[col] + g_rate * s.twist[col];
                 }
                 for b in 0..ns {
                     row[2 * n + off + b] += gl * dload[2 + b][0] + gm * dload[2 + b][1];
@@ -611,14 +620,13 @@ impl Model {
 
         // Rows of Ẋ: (M − M_a)⁻¹ ∂f/∂y (spec §4.5).
         for inv_row in self.mass_eff_inv_rows.chunks_exact(n) {
-            for col in 0..dim {
-                let v: f64 = inv_row
-                    .iter()
-                    .zip(fr.chunks_exact(dim))
-                    .map(|(a, row)| a * row[col])
-                    .sum();
-                out.push(col, v);
+            accel.fill(0.0);
+            for (a, row) in inv_row.iter().zip(fr.chunks_exact(dim)) {
+                for (o, v) in accel.iter_mut().zip(row) {
+                    *o += a * v;
+                }
             }
+            out.extend_row(0, accel);
             out.end_row();
         }
 
@@ -626,18 +634,21 @@ impl Model {
         for (i, s) in self.strips.iter().enumerate() {
             let jac = &strip_jac[i];
             let off = i * ns;
+            for (d, nc) in accel[..n].iter_mut().zip(&s.normal) {
+                *d = -nc / u;
+            }
+            let (da, part) = accel.split_at_mut(n);
             for a in 0..ns {
                 let (d_alpha, d_rate) = (jac.d_state[a][0], jac.d_state[a][1]);
-                for col in 0..n {
-                    out.push(col, d_alpha * s.twist[col]);
+                for (p, t) in part[..n].iter_mut().zip(&s.twist) {
+                    *p = d_alpha * t;
                 }
-                for col in 0..n {
-                    let da = -s.normal[col] / u;
-                    out.push(n + col, d_alpha * da + d_rate * s.twist[col]);
+                out.extend_row(0, &part[..n]);
+                for ((p, d), t) in part[..n].iter_mut().zip(&*da).zip(&s.twist) {
+                    *p = d_alpha * d + d_rate * t;
                 }
-                for b in 0..ns {
-                    out.push(2 * n + off + b, jac.d_state[a][2 + b]);
-                }
+                out.extend_row(n, &part[..n]);
+                out.extend_row(2 * n + off, &jac.d_state[a][2..2 + ns]);
                 out.end_row();
             }
         }

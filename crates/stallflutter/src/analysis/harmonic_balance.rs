@@ -48,7 +48,48 @@ pub struct ClassicalHb {
     /// Relative step of the finite-difference Jacobian.
     pub fd_step: f64,
     phi0: usize,
-    scratch: Vec<f64>,
+    scratch: EvalScratch,
+}
+
+/// Buffers of [`ClassicalHb::eval`] (the residual runs 2·3n + 2 times per Jacobian) and the
+/// (sin, cos) of the structural projection samples.
+#[derive(Debug, Clone)]
+struct EvalScratch {
+    trig: Vec<(f64, f64)>,
+    x0: Vec<f64>,
+    xs: Vec<f64>,
+    xc: Vec<f64>,
+    e0: Vec<f64>,
+    es: Vec<f64>,
+    ec: Vec<f64>,
+    xt: Vec<f64>,
+    ft: Vec<f64>,
+    nrow: Vec<f64>,
+    xh: Vec<C64>,
+    eh: Vec<C64>,
+}
+
+impl EvalScratch {
+    fn new(n: usize) -> EvalScratch {
+        let trig = (0..STRUCTURAL_SAMPLES)
+            .map(|k| (2.0 * PI * k as f64 / STRUCTURAL_SAMPLES as f64).sin_cos())
+            .collect();
+        let v = || vec![0.0; n];
+        EvalScratch {
+            trig,
+            x0: v(),
+            xs: v(),
+            xc: v(),
+            e0: v(),
+            es: v(),
+            ec: v(),
+            xt: v(),
+            ft: v(),
+            nrow: v(),
+            xh: vec![C64::new(0.0, 0.0); n],
+            eh: vec![C64::new(0.0, 0.0); n],
+        }
+    }
 }
 
 impl ClassicalHb {
@@ -58,7 +99,7 @@ impl ClassicalHb {
             model: model.clone(),
             fd_step: 1e-7,
             phi0,
-            scratch: vec![0.0; 3 * model.n()],
+            scratch: EvalScratch::new(model.n()),
         }
     }
 
@@ -113,28 +154,39 @@ impl ClassicalHb {
         }
         let m = &self.model;
         let n = m.n();
-        let p = {
-            let mut xc = x[2 * n..3 * n].to_vec();
-            let omega = xc[self.phi0];
-            xc[self.phi0] = 0.0;
-            (x[..n].to_vec(), x[n..2 * n].to_vec(), xc, omega)
-        };
-        let (x0, xs, xc, omega) = p;
+        if self.scratch.e0.len() != n {
+            self.scratch = EvalScratch::new(n);
+        }
+        let EvalScratch {
+            trig,
+            x0,
+            xs,
+            xc,
+            e0,
+            es,
+            ec,
+            xt,
+            ft,
+            nrow,
+            xh,
+            eh,
+        } = &mut self.scratch;
+        x0.copy_from_slice(&x[..n]);
+        xs.copy_from_slice(&x[n..2 * n]);
+        xc.copy_from_slice(&x[2 * n..3 * n]);
+        let omega = xc[self.phi0];
+        xc[self.phi0] = 0.0;
         let st = &m.structure;
 
         // Structure: inertia and damping on the harmonics, elastic force projected exactly.
-        let mut e0 = vec![0.0; n];
-        let mut es = vec![0.0; n];
-        let mut ec = vec![0.0; n];
-        let mut xt = vec![0.0; n];
-        let mut ft = vec![0.0; n];
-        for k in 0..STRUCTURAL_SAMPLES {
-            let th = 2.0 * PI * k as f64 / STRUCTURAL_SAMPLES as f64;
-            let (sn, cs) = th.sin_cos();
+        e0.fill(0.0);
+        es.fill(0.0);
+        ec.fill(0.0);
+        for &(sn, cs) in trig.iter() {
             for i in 0..n {
                 xt[i] = x0[i] + xs[i] * sn + xc[i] * cs;
             }
-            st.elastic_force(&xt, &mut ft);
+            st.elastic_force(xt, ft);
             let w = 1.0 / STRUCTURAL_SAMPLES as f64;
             for i in 0..n {
                 e0[i] += w * ft[i];
@@ -143,8 +195,10 @@ impl ClassicalHb {
             }
         }
         // Harmonic residual as a phasor: (−ω²M + iωC) X̂ + Ê_el − Q̂.
-        let xh: Vec<C64> = xc.iter().zip(&xs).map(|(&c, &s)| C64::new(c, -s)).collect();
-        let mut eh: Vec<C64> = (0..n).map(|i| C64::new(ec[i], -es[i])).collect();
+        for i in 0..n {
+            xh[i] = C64::new(xc[i], -xs[i]);
+            eh[i] = C64::new(ec[i], -es[i]);
+        }
         for i in 0..n {
             for j in 0..n {
                 eh[i] +=
@@ -160,11 +214,10 @@ impl ClassicalHb {
         let kred = omega * b / u;
         let qc = m.q * m.case.wing.chord;
         let c = m.case.wing.chord;
-        let mut nrow = vec![0.0; n];
         let (sn0, cs0) = m.root_angle.sin_cos();
         for s in &m.strips {
-            m.normal_row(s, &mut nrow);
-            let alpha0 = m.root_angle + m.twist(s, &x0);
+            m.normal_row(s, nrow);
+            let alpha0 = m.root_angle + m.twist(s, x0);
             let phi_hat: C64 = (0..st.nphi).map(|j| s.theta[j] * xh[st.phi_index(j)]).sum();
             let vn_hat: C64 = C64::new(0.0, omega) * (0..n).map(|j| nrow[j] * xh[j]).sum::<C64>();
             let alpha_hat = phi_hat - vn_hat / u;
@@ -229,7 +282,6 @@ impl ClassicalHb {
         for i in 0..dim {
             jp[i] = (rp[i] - rm[i]) / (2.0 * h);
         }
-        let _ = &mut self.scratch;
     }
 }
 
@@ -658,29 +710,52 @@ pub fn classical_branch(case: &Case, settings: &ClassicalSettings) -> Result<Lco
     let phi_idx: Vec<usize> = (0..hb.model.structure.nphi)
         .map(|j| hb.model.structure.phi_index(j))
         .collect();
-    let mut points: Vec<(Vec<f64>, f64)> = Vec::new();
+    let mut points = 0usize;
     let mut folds: Vec<(Vec<f64>, f64)> = Vec::new();
     let max_twist = settings.max_tip_twist;
-    let result = continue_branch(&mut hb, start, &cs, |ev| {
-        match ev {
-            Event::Point(p) => {
-                points.push((p.x.clone(), p.p));
-                // Tip twist amplitude |φ̂_tip| from Xs, Xc of the torsion coordinates.
-                let (mut s, mut c) = (0.0, 0.0);
-                for (j, &k) in phi_idx.iter().enumerate() {
-                    s += theta_tip[j] * p.x[n + k];
-                    if j > 0 {
-                        c += theta_tip[j] * p.x[2 * n + k];
+    // Floquet labels of the points as they come, in parallel with the continuation (which is
+    // sequential): the label tasks run on the other rayon workers, and on this one once the
+    // continuation is done.
+    let template = hb.clone();
+    let (tx, rx) = std::sync::mpsc::channel::<(usize, Result<LcoPoint, HbError>)>();
+    let label = |x: &[f64], u: f64| -> Result<LcoPoint, HbError> {
+        let mut local = template.clone();
+        local.model.set_speed(u)?;
+        let mut rec = local.describe(x, u);
+        let fl = local.floquet(x, u, settings.floquet_steps, settings.floquet_tolerance)?;
+        rec.stable = fl.stable;
+        rec.max_floquet = fl.max_nontrivial;
+        rec.trivial_multiplier_error = fl.trivial_error;
+        Ok(rec)
+    };
+    let result = rayon::scope(|scope| {
+        continue_branch(&mut hb, start, &cs, |ev| {
+            match ev {
+                Event::Point(p) => {
+                    let (x, u, index, tx, label) = (p.x.clone(), p.p, points, tx.clone(), &label);
+                    points += 1;
+                    scope.spawn(move |_| {
+                        // The receiver outlives the scope: a send cannot fail.
+                        let _ = tx.send((index, label(&x, u)));
+                    });
+                    // Tip twist amplitude |φ̂_tip| from Xs, Xc of the torsion coordinates.
+                    let (mut s, mut c) = (0.0, 0.0);
+                    for (j, &k) in phi_idx.iter().enumerate() {
+                        s += theta_tip[j] * p.x[n + k];
+                        if j > 0 {
+                            c += theta_tip[j] * p.x[2 * n + k];
+                        }
+                    }
+                    if (s * s + c * c).sqrt() > max_twist {
+                        return ControlFlow::Break(());
                     }
                 }
-                if (s * s + c * c).sqrt() > max_twist {
-                    return ControlFlow::Break(());
-                }
+                Event::Fold(f) => folds.push((f.x.clone(), f.p)),
             }
-            Event::Fold(f) => folds.push((f.x.clone(), f.p)),
-        }
-        ControlFlow::Continue(())
+            ControlFlow::Continue(())
+        })
     });
+    drop(tx);
     let stop = match result {
         Ok(b) => match b.stop {
             crate::nl::continuation::StopReason::MaxPoints => {
@@ -693,24 +768,21 @@ pub fn classical_branch(case: &Case, settings: &ClassicalSettings) -> Result<Lco
                 format!("tip twist amplitude beyond {:.0}°", max_twist.to_degrees())
             }
         },
-        Err(e) if !points.is_empty() => format!("continuation failed: {e}"),
+        Err(e) if points > 0 => format!("continuation failed: {e}"),
         Err(e) => return Err(e.into()),
     };
-    // Floquet labels, in parallel over the points.
-    use rayon::prelude::*;
-    let labelled: Vec<Result<LcoPoint, HbError>> = points
-        .par_iter()
-        .map(|(x, u)| {
-            let mut local = hb.clone();
-            local.model.set_speed(*u)?;
-            let mut rec = local.describe(x, *u);
-            let fl = local.floquet(x, *u, settings.floquet_steps, settings.floquet_tolerance)?;
-            rec.stable = fl.stable;
-            rec.max_floquet = fl.max_nontrivial;
-            rec.trivial_multiplier_error = fl.trivial_error;
-            Ok(rec)
+    let mut labelled: Vec<Option<Result<LcoPoint, HbError>>> = (0..points).map(|_| None).collect();
+    for (index, rec) in rx {
+        labelled[index] = Some(rec);
+    }
+    let labelled = labelled.into_iter().map(|r| {
+        r.unwrap_or_else(|| {
+            Err(HbError::Floquet {
+                speed: f64::NAN,
+                reason: "a label task did not report".into(),
+            })
         })
-        .collect();
+    });
     let branch = labelled.into_iter().collect::<Result<Vec<_>, _>>()?;
     let folds: Vec<FoldPoint> = folds
         .iter()
