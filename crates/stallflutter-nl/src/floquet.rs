@@ -405,18 +405,32 @@ impl WithSimd for RowKernel<'_> {
         let nv = ROW_BLOCK / lanes;
         let vector_blocks = ROW_BLOCK % lanes == 0 && nv <= 8;
         let zero = simd.splat_f64s(0.0);
-        for r in 0..a.nrows() {
-            let terms = a.start[r]..a.start[r + 1];
+        for (r, w) in a.start.windows(2).enumerate() {
+            let (index, value) = (&a.index[w[0]..w[1]], &a.value[w[0]..w[1]]);
             let row = r * stride;
             let mut c0 = cols.0;
             while vector_blocks && c0 + ROW_BLOCK <= cols.1 {
                 let mut k = [zero; 8];
-                for t in terms.clone() {
-                    let cv = simd.splat_f64s(a.value[t]);
-                    let off = a.index[t] * stride + c0;
-                    let (sv, _) = S::as_simd_f64s(&src[off..off + ROW_BLOCK]);
-                    for (k, s) in k[..nv].iter_mut().zip(sv) {
-                        *k = simd.mul_add_f64s(cv, *s, *k);
+                // Two terms per pass: half the loop overhead per FMA.
+                let mut pairs = index.chunks_exact(2).zip(value.chunks_exact(2));
+                for (i2, v2) in &mut pairs {
+                    let (c1, c2) = (simd.splat_f64s(v2[0]), simd.splat_f64s(v2[1]));
+                    let (o1, o2) = (i2[0] * stride + c0, i2[1] * stride + c0);
+                    let (s1, _) = S::as_simd_f64s(&src[o1..o1 + ROW_BLOCK]);
+                    let (s2, _) = S::as_simd_f64s(&src[o2..o2 + ROW_BLOCK]);
+                    for ((k, s1), s2) in k[..nv].iter_mut().zip(s1).zip(s2) {
+                        *k = simd.mul_add_f64s(c2, *s2, simd.mul_add_f64s(c1, *s1, *k));
+                    }
+                }
+                if let (&[i1], &[v1]) = (
+                    index.chunks_exact(2).remainder(),
+                    value.chunks_exact(2).remainder(),
+                ) {
+                    let c1 = simd.splat_f64s(v1);
+                    let o1 = i1 * stride + c0;
+                    let (s1, _) = S::as_simd_f64s(&src[o1..o1 + ROW_BLOCK]);
+                    for (k, s1) in k[..nv].iter_mut().zip(s1) {
+                        *k = simd.mul_add_f64s(c1, *s1, *k);
                     }
                 }
                 let span = row + c0..row + c0 + ROW_BLOCK;
@@ -458,8 +472,8 @@ impl WithSimd for RowKernel<'_> {
             // Remainder (unpadded strides, or lane counts that do not divide the block).
             for c in c0..cols.1 {
                 let mut k = 0.0;
-                for t in terms.clone() {
-                    k += a.value[t] * src[a.index[t] * stride + c];
+                for (&i, &v) in index.iter().zip(value) {
+                    k += v * src[i * stride + c];
                 }
                 let i = row + c;
                 match &mut epilogue {
@@ -666,5 +680,137 @@ mod tests {
         );
         assert!(err(2000, &mut hb) < 1e-10);
         assert!((rate - 4.0).abs() < 0.2, "observed order {rate}");
+    }
+
+    /// The same oscillator written with a full mass matrix, A = [[2, 1], [1, 1]] and
+    /// J = A·[[0, 1], [−1, −2ζ]]: the LU path for A⁻¹J must give the multipliers exp(λT).
+    struct FullMass {
+        zeta: f64,
+    }
+
+    impl ForcedSystem for FullMass {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn mass(&mut self, mut out: MatMut<'_, f64>) {
+            out[(0, 0)] = 2.0;
+            out[(0, 1)] = 1.0;
+            out[(1, 0)] = 1.0;
+            out[(1, 1)] = 1.0;
+        }
+        fn rhs(&mut self, y: &[f64], _theta: f64, out: &mut [f64]) {
+            let (a, b) = (y[1], -y[0] - 2.0 * self.zeta * y[1]);
+            out[0] = 2.0 * a + b;
+            out[1] = a + b;
+        }
+        fn jacobian(&mut self, _y: &[f64], _theta: f64, mut out: MatMut<'_, f64>) {
+            let z = self.zeta;
+            out[(0, 0)] = -1.0;
+            out[(0, 1)] = 2.0 - 2.0 * z;
+            out[(1, 0)] = -1.0;
+            out[(1, 1)] = 1.0 - 2.0 * z;
+        }
+    }
+
+    #[test]
+    fn full_mass_matrix_gives_the_same_multipliers() {
+        let zeta = 0.05;
+        let mut hb = ForcedHb::new(FullMass { zeta }, HbSettings::default()).unwrap();
+        let x = vec![0.0; hb.layout().coeff_len()];
+        let omega = 0.8;
+        let period = 2.0 * std::f64::consts::PI / omega;
+        let exact = (Complex64::new(-zeta, (1.0 - zeta * zeta).sqrt()) * period).exp();
+        let settings = FloquetSettings {
+            steps: 2000,
+            ..Default::default()
+        };
+        let r = floquet(&mut hb, &x, omega, &settings).unwrap();
+        for m in &r.multipliers {
+            let e = (m - exact).norm().min((m - exact.conj()).norm());
+            assert!(e < 1e-10, "{m} vs {exact}");
+        }
+    }
+
+    /// Deterministic pseudo-random numbers in (−1, 1).
+    fn noise(k: usize) -> f64 {
+        ((k as f64 * 12.9898).sin() * 43758.5453).fract()
+    }
+
+    /// Row products against the dense product, for an unpadded and a padded stride, with rows
+    /// that are empty, dense and sparse.
+    #[test]
+    fn sparse_row_products_match_dense_products() {
+        let (nr, nc) = (7, 37);
+        let a = Mat::from_fn(nr, nc, |r, c| {
+            let v = noise(r * nc + c);
+            if r == 2 || (r % 3 == 1 && c % 4 != 0) {
+                0.0
+            } else {
+                v
+            }
+        });
+        let mut sp = SparseRows::new(nc);
+        sp.assign_dense(a.as_ref(), None);
+        assert_eq!(sp.to_dense(), a);
+        for (m, stride) in [(5, 5), (33, padded_stride(33))] {
+            let z = Mat::from_fn(nc, m, |r, c| noise(1000 + r * m + c));
+            let mut zr = vec![0.0; nc * stride];
+            for r in 0..nc {
+                for c in 0..m {
+                    zr[r * stride + c] = z[(r, c)];
+                }
+            }
+            let mut out = vec![f64::NAN; nr * stride];
+            sp.mul_rows(&zr, stride, &mut out).unwrap();
+            let want = &a * &z;
+            for r in 0..nr {
+                for c in 0..m {
+                    let d = (out[r * stride + c] - want[(r, c)]).abs();
+                    assert!(
+                        d < 1e-13,
+                        "({r}, {c}): {} vs {}",
+                        out[r * stride + c],
+                        want[(r, c)]
+                    );
+                }
+            }
+        }
+        // Too short a block is an error, not a read out of range.
+        let mut out = vec![0.0; nr * 8];
+        assert!(sp.mul_rows(&[0.0; 8], 8, &mut out).is_err());
+        sp.clear();
+        sp.push(nc, 1.0);
+        sp.end_row();
+        assert!(sp.mul_rows(&vec![0.0; nc * 8], 8, &mut out).is_err());
+    }
+
+    /// One RK4 step on the rows against the textbook dense RK4 step with a time-varying B.
+    #[test]
+    fn row_rk4_step_matches_the_dense_rk4_step() {
+        let n = 41;
+        let b_at =
+            |s: f64| Mat::from_fn(n, n, |r, c| noise(r * n + c) * (1.0 + s * noise(7 * r + c)));
+        let (b0, bm, b1) = (b_at(0.0), b_at(0.5), b_at(1.0));
+        let sparse = |b: &Mat<f64>| {
+            let mut s = SparseRows::new(n);
+            s.assign_dense(b.as_ref(), None);
+            s
+        };
+        let mut rk = MonodromyRk4::new(n);
+        let h = 0.1;
+        rk.step(h, &sparse(&b0), &sparse(&bm), &sparse(&b1))
+            .unwrap();
+        let z = Mat::<f64>::identity(n, n);
+        let k1 = &b0 * &z;
+        let k2 = &bm * (&z + &k1 * (0.5 * h));
+        let k3 = &bm * (&z + &k2 * (0.5 * h));
+        let k4 = &b1 * (&z + &k3 * h);
+        let want = &z + (&k1 + &k2 * 2.0 + &k3 * 2.0 + &k4) * (h / 6.0);
+        let got = rk.fundamental();
+        let worst = (0..n)
+            .flat_map(|r| (0..n).map(move |c| (r, c)))
+            .map(|(r, c)| (got[(r, c)] - want[(r, c)]).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-13, "{worst:e}");
     }
 }
