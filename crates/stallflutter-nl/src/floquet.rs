@@ -201,6 +201,9 @@ pub struct SparseRows {
     index: Vec<usize>,
     value: Vec<f64>,
     len: usize,
+    /// Scratch of [`assign_dense`](Self::assign_dense): row scales and per-row fill positions.
+    scratch: Vec<f64>,
+    cursor: Vec<usize>,
     /// A column ≥ `ncols` was pushed: products report it instead of reading out of range.
     bad_column: bool,
 }
@@ -214,6 +217,8 @@ impl SparseRows {
             index: Vec::new(),
             value: Vec::new(),
             len: 0,
+            scratch: Vec::new(),
+            cursor: Vec::new(),
             bad_column: false,
         }
     }
@@ -296,15 +301,48 @@ impl SparseRows {
     /// Refill with diag(`row_scale`)·`a` (`None`: `a`), dropping exact zeros. Rows past the end of
     /// a short `row_scale` are scaled by 1.
     pub fn assign_dense(&mut self, a: MatRef<'_, f64>, row_scale: Option<&[f64]>) {
-        self.clear();
-        self.ncols = a.ncols();
-        for r in 0..a.nrows() {
-            let s = row_scale.and_then(|s| s.get(r)).copied().unwrap_or(1.0);
-            for c in 0..a.ncols() {
-                self.push(c, s * a[(r, c)]);
+        let (nr, nc) = (a.nrows(), a.ncols());
+        self.ncols = nc;
+        self.bad_column = false;
+        let mut scale = std::mem::take(&mut self.scratch);
+        scale.clear();
+        scale.extend((0..nr).map(|r| row_scale.and_then(|s| s.get(r)).copied().unwrap_or(1.0)));
+        // Two passes down the (contiguous) columns: count each row's entries, then place them,
+        // rows in column order. A dropped zero is written to a spare slot past the end rather
+        // than branched around.
+        self.start.clear();
+        self.start.resize(nr + 1, 0);
+        for c in 0..nc {
+            let col = a.col(c);
+            for (r, s) in scale.iter().enumerate() {
+                self.start[r + 1] += (s * col[r] != 0.0) as usize;
             }
-            self.end_row();
         }
+        for r in 0..nr {
+            self.start[r + 1] += self.start[r];
+        }
+        let len = self.start[nr];
+        if self.index.len() < len + 1 {
+            self.index.resize(len + 1, 0);
+            self.value.resize(len + 1, 0.0);
+        }
+        let mut cursor = std::mem::take(&mut self.cursor);
+        cursor.clear();
+        cursor.extend_from_slice(&self.start[..nr]);
+        for c in 0..nc {
+            let col = a.col(c);
+            for (r, s) in scale.iter().enumerate() {
+                let v = s * col[r];
+                let keep = v != 0.0;
+                let p = if keep { cursor[r] } else { len };
+                self.index[p] = c;
+                self.value[p] = v;
+                cursor[r] += keep as usize;
+            }
+        }
+        self.len = len;
+        self.scratch = scale;
+        self.cursor = cursor;
     }
 
     /// The dense matrix (for checks and small problems).

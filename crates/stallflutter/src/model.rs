@@ -513,7 +513,7 @@ impl Model {
     ///
     /// The rows of X are [0 I 0]; the rows of Ẋ are dense (A⁻¹ mixes the generalised forces);
     /// a strip's rows touch X and Ẋ only through its α = θ0 + t·X − n·Ẋ/U and φ̇ = t·Ẋ
-    /// (spec §4.1) and otherwise only its own states (spec §4.5): ≈ 1000 of the 3844 entries
+    /// (spec §4.1) and otherwise only its own states (spec §4.5): ≈ 400–500 of the 3844 entries
     /// of the built-in wing.
     pub fn explicit_jacobian_rows(
         &self,

@@ -494,7 +494,7 @@ pub fn floquet_along(
         return Err("the orbit needs 2 steps + 1 samples with their gates".into());
     }
     let h = period / steps as f64;
-    // J by rows without its zeros (a quarter of the entries) and an allocation-free RK4 on
+    // J by rows without its zeros (≈ 400–500 of 3844 entries) and an allocation-free RK4 on
     // the rows of Φ: the products J·Φ are the cost (spec §6.4).
     let mut scratch = model.jacobian_scratch();
     let mut j0 = SparseRows::new(dim);
