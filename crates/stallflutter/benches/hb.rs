@@ -1,13 +1,16 @@
 //! Benchmark of the AFT harmonic balance (spec §6.3b, §6.4): one H = 3 LCO branch of the
 //! built-in wing from the Hopf point to 36 m/s with Floquet labels on every point (flutter
 //! sweep and Hopf refinement included), and its parts: the branch without labels, and one
-//! Floquet analysis of the 35 m/s cycle; and the classical (one-harmonic) branch with labels.
+//! Floquet analysis of the 35 m/s cycle; and the classical (one-harmonic) branch with labels,
+//! and one classical label.
 
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use stallflutter::analysis::aft::{self, AftSettings};
-use stallflutter::analysis::harmonic_balance::{classical_branch, ClassicalSettings};
+use stallflutter::analysis::harmonic_balance::{
+    classical_branch, classical_hopf_start, ClassicalSettings,
+};
 use stallflutter::case::Case;
 use stallflutter::model::Model;
 use stallflutter::nl::floquet;
@@ -59,6 +62,21 @@ fn benches(c: &mut Criterion) {
     };
     g.bench_function("branch 30–37 m/s with Floquet labels", |b| {
         b.iter(|| classical_branch(black_box(&case), &classical).unwrap())
+    });
+    // One label: orbit, 201 sparse Jacobians, 100 RK4 steps of the 62 × 62 fundamental
+    // matrix, eigenvalues (the first point off the Hopf point).
+    let (hb, hopf, start) = classical_hopf_start(&case, &classical).unwrap();
+    g.bench_function("Floquet label of one cycle (100 RK4 steps)", |b| {
+        b.iter(|| {
+            hb.clone()
+                .floquet(
+                    black_box(&start.x),
+                    hopf.speed_m_s,
+                    classical.floquet_steps,
+                    1e-6,
+                )
+                .unwrap()
+        })
     });
     g.finish();
 }
