@@ -288,7 +288,9 @@ impl Dopri5 {
         }
         .min(settings.h_max);
         let mut t = t0;
-        let mut facold = FACOLD_MIN;
+        // err_prev^β of the PI controller (the power taken once per accepted step).
+        let facold_min_beta = FACOLD_MIN.powf(BETA);
+        let mut facold_beta = facold_min_beta;
         let mut rejected_last = false;
         let mut nonfinite_last = false;
         // (h, err) of the previous rejected trial of the current step, for the repeated-
@@ -319,19 +321,15 @@ impl Dopri5 {
 
             self.stages(sys, t, y, h_step);
             stats.rhs_evals += 6;
-            let finite = all_finite(&self.y_new) && all_finite(&self.k[6]);
-            let err = if finite {
-                self.error_norm(y, h_step, tol)
-            } else {
-                f64::NAN
-            };
+            // NaN when y_new or k₇ is not finite (checked in the same pass as the norm).
+            let err = self.error_norm(y, h_step, tol);
 
             if err <= 1.0 {
                 // PI step-size proposal (HNW II, §IV.2 / DOPRI5): the I-part err^(−1/5+0.75β)
                 // and the P-part err_prev^β damp the oscillation of plain I-control when
                 // the step is limited by stability on the fast structural modes.
                 let fac11 = err.powf(EXPO1);
-                let fac = (fac11 / facold.powf(BETA) / SAFE).clamp(FACC2, FACC1);
+                let fac = (fac11 / facold_beta / SAFE).clamp(FACC2, FACC1);
                 let mut h_new = (h_step / fac).min(settings.h_max);
                 if rejected_last {
                     h_new = h_new.min(h_step);
@@ -344,7 +342,7 @@ impl Dopri5 {
                     // trials +3 %).
                     h_new = h_new.min(KINK_GROWTH * h_step);
                 }
-                facold = err.max(FACOLD_MIN);
+                facold_beta = err.max(FACOLD_MIN).powf(BETA);
                 rejected_last = false;
                 nonfinite_last = false;
                 prev_trial = None;
@@ -371,7 +369,7 @@ impl Dopri5 {
                 stats.t_end = t;
                 match after {
                     After::Stop => return Ok(stats),
-                    After::Changed => facold = FACOLD_MIN,
+                    After::Changed => facold_beta = facold_min_beta,
                     After::Continue => {}
                 }
                 if last {
@@ -563,8 +561,11 @@ impl Dopri5 {
         sys.rhs(tph, yn, k7);
     }
 
-    /// Weighted RMS norm of the embedded estimate h Σ e_i k_i (HNW I, eq. (4.11)).
-    fn error_norm(&self, y: &[f64], h: f64, tol: &Tolerances) -> f64 {
+    /// Weighted RMS norm of the embedded estimate h Σ e_i k_i (HNW I, eq. (4.11)), or NaN
+    /// when y_new has a non-finite entry; a non-finite stage derivative makes the estimate
+    /// itself non-finite. Either way the trial is rejected as non-finite. Uses `y_stage`
+    /// (free once the stages are done) for the estimate.
+    fn error_norm(&mut self, y: &[f64], h: f64, tol: &Tolerances) -> f64 {
         let n = self.dim;
         if n == 0 {
             return 0.0;
@@ -572,18 +573,34 @@ impl Dopri5 {
         let [k1, _, k3, k4, k5, k6, k7] = &self.k;
         let (k1, k3, k4, k5, k6, k7) = (&k1[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n], &k7[..n]);
         let (y, yn, atol) = (&y[..n], &self.y_new[..n], &tol.atol[..n]);
-        let mut sum = 0.0;
+        // Two passes of independent element-wise work (they vectorise), then the sum.
+        let err = &mut self.y_stage[..n];
         for i in 0..n {
-            let e = h
+            err[i] = h
                 * (E[0] * k1[i]
                     + E[2] * k3[i]
                     + E[3] * k4[i]
                     + E[4] * k5[i]
                     + E[5] * k6[i]
                     + E[6] * k7[i]);
-            let sc = atol[i] + tol.rtol * y[i].abs().max(yn[i].abs());
-            let r = e / sc;
-            sum += r * r;
+        }
+        for i in 0..n {
+            let r = err[i] / (atol[i] + tol.rtol * y[i].abs().max(yn[i].abs()));
+            // 0 · y_new is 0 when y_new is finite and NaN when not.
+            err[i] = r * r + 0.0 * yn[i];
+        }
+        // Pairwise partial sums (a single running sum is one chain of dependent adds).
+        let mut sum = [0.0f64; 2];
+        for c in err.chunks_exact(2) {
+            sum[0] += c[0];
+            sum[1] += c[1];
+        }
+        if let [last] = err.chunks_exact(2).remainder() {
+            sum[0] += last;
+        }
+        let sum = sum[0] + sum[1];
+        if sum.is_nan() {
+            return f64::NAN;
         }
         (sum / n as f64).sqrt()
     }

@@ -5,7 +5,8 @@
 //! re-derives the physics. The strip kinematics are those of spec §4.1, the loads §4.6; the
 //! per-strip ONERA equations come from [`crate::aero`], the structure from [`crate::structure`].
 
-use crate::aero::{AeroParams, StripJacobian};
+use crate::aero::{AeroParams, LaneCoeffs, Lanes, StripConstants, StripJacobian, F2, F4};
+use crate::aero::{MAX_STRIP_STATES, P_M, X_M};
 use crate::case::{Case, StallModel};
 use crate::structure::{Structure, StructureError};
 use faer::linalg::solvers::DenseSolveCore;
@@ -33,6 +34,149 @@ pub struct Strip {
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// a · b over min(len) entries with two interleaved partial sums (even and odd entries): the
+/// plain running sum of `dot` is one chain of dependent adds; pairs map onto SSE2 registers.
+/// Rounds differently from `dot`.
+#[inline]
+fn dot2(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let (ca, cb) = (a.chunks_exact(2), b.chunks_exact(2));
+    let tail = match (ca.remainder(), cb.remainder()) {
+        ([x], [y]) => x * y,
+        _ => 0.0,
+    };
+    let mut acc = [0.0f64; 2];
+    for (x, y) in ca.zip(cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+    }
+    (acc[0] + acc[1]) + tail
+}
+
+/// One kind of per-strip row (twist t_i, normal n_i, unit lift or moment load) stored by
+/// coordinate, keeping only the coordinates with a non-zero entry (Φ for the twist and the
+/// moment, V and W for the lift): `values[c · padded + i]` is strip i's entry at coordinate
+/// `coords[c]`. The strip count is padded to even with zero entries, so that the loops over
+/// strips go in pairs (SSE2 registers) with no remainder; a product with a state vector is a
+/// few such loops, independent per strip, and the transposed product a few dot products.
+#[derive(Debug, Clone, Default)]
+struct StripColumns {
+    coords: Vec<usize>,
+    values: Vec<f64>,
+    padded: usize,
+}
+
+/// The strip count rounded up to even.
+fn padded_strips(strips: usize) -> usize {
+    strips + strips % 2
+}
+
+impl StripColumns {
+    fn new(strips: &[Strip], n: usize, row: impl Fn(&Strip) -> &[f64]) -> StripColumns {
+        let padded = padded_strips(strips.len());
+        let mut out = StripColumns {
+            padded,
+            ..StripColumns::default()
+        };
+        for k in 0..n {
+            if strips.iter().any(|s| row(s)[k] != 0.0) {
+                out.coords.push(k);
+                out.values.extend(strips.iter().map(|s| row(s)[k]));
+                out.values.resize(out.coords.len() * padded, 0.0);
+            }
+        }
+        out
+    }
+
+    fn column(&self, c: usize) -> &[f64] {
+        &self.values[c * self.padded..(c + 1) * self.padded]
+    }
+
+    /// out_i = Σ_k A_ik v_k for every (padded) strip i, summed in the order of `coords`.
+    fn mul(&self, v: &[f64], out: &mut [f64]) {
+        let out = &mut out[..self.padded];
+        let Some((&k0, rest)) = self.coords.split_first() else {
+            out.fill(0.0);
+            return;
+        };
+        let vk = v[k0];
+        for (o, a) in out.chunks_exact_mut(2).zip(self.column(0).chunks_exact(2)) {
+            o[0] = a[0] * vk;
+            o[1] = a[1] * vk;
+        }
+        for (c, &k) in rest.iter().enumerate() {
+            let vk = v[k];
+            for (o, a) in out
+                .chunks_exact_mut(2)
+                .zip(self.column(c + 1).chunks_exact(2))
+            {
+                o[0] += a[0] * vk;
+                o[1] += a[1] * vk;
+            }
+        }
+    }
+
+    /// Σ_k A_ik v_k for strip `i` alone, rounded exactly as [`StripColumns::mul`].
+    fn entry(&self, i: usize, v: &[f64]) -> f64 {
+        let mut terms = self
+            .coords
+            .iter()
+            .enumerate()
+            .map(|(c, &k)| self.values[c * self.padded + i] * v[k]);
+        let first = terms.next().unwrap_or(0.0);
+        terms.fold(first, |s, t| s + t)
+    }
+
+    /// out_k += Σ_i A_ik w_i (the transposed product: loads per strip to generalised forces);
+    /// `w` has one entry per padded strip.
+    fn add_transposed(&self, w: &[f64], out: &mut [f64]) {
+        let w = &w[..self.padded];
+        for (c, &k) in self.coords.iter().enumerate() {
+            out[k] += dot2(self.column(c), w);
+        }
+    }
+}
+
+/// Products of constants in the strip loads, taken once per right-hand side.
+#[derive(Debug, Clone, Copy)]
+struct LoadConstants {
+    tau_s_lift: f64,
+    tau_s_moment: f64,
+    qc: f64,
+    qc_c: f64,
+    qc_eq: f64,
+    qc_es: f64,
+}
+
+impl LoadConstants {
+    /// Lift and moment about the EA per unit span from the non-acceleration coefficient
+    /// parts (spec §4.6): C_L,rest = τ s_L φ̇ + C_Lγ + C_L2, likewise C_M, and
+    /// M_ea = q c (c C_M + e_q C_L1 + e_s C_L2).
+    #[inline(always)]
+    fn strip<L: Lanes>(&self, phi_dot: L, c: &LaneCoeffs<L>) -> (L, L) {
+        let cl1 = L::splat(self.tau_s_lift) * phi_dot + c.cl_gamma;
+        let cm = L::splat(self.tau_s_moment) * phi_dot + c.cm_gamma + c.cm2;
+        let lift = L::splat(self.qc) * (cl1 + c.cl2);
+        let moment =
+            L::splat(self.qc_c) * cm + L::splat(self.qc_eq) * cl1 + L::splat(self.qc_es) * c.cl2;
+        (lift, moment)
+    }
+}
+
+/// What the loop over strips in [`Model::forces`] reads and writes.
+struct StripBlock<'a> {
+    k: &'a StripConstants,
+    loads: &'a LoadConstants,
+    gates: Option<&'a [bool]>,
+    alpha: &'a [f64],
+    phi_dot: &'a [f64],
+    states: &'a [f64],
+    dstates: &'a mut [f64],
+    lift: &'a mut [f64],
+    moment: &'a mut [f64],
 }
 
 /// Kinematics of one strip (spec §4.1).
@@ -76,6 +220,12 @@ pub struct Model {
     /// (plain slices vectorise; indexed `Mat` access is bounds-checked).
     damping_rows: Vec<f64>,
     mass_eff_inv_rows: Vec<f64>,
+    /// The strips' twist rows t_i, normal rows n_i and unit loads (the `Strip` fields of the
+    /// same names) batched over strips for the right-hand side.
+    twist_cols: StripColumns,
+    normal_cols: StripColumns,
+    lift_cols: StripColumns,
+    moment_cols: StripColumns,
     /// Dynamic pressure q = ½ρU².
     pub q: f64,
     /// τ_r = b/U.
@@ -89,6 +239,12 @@ pub struct Workspace {
     force: Vec<f64>,
     elastic: Vec<f64>,
     jac: StripJacobian,
+    /// Per (padded) strip: α, φ̇, V_n, then lift and moment per unit span.
+    alpha: Vec<f64>,
+    phi_dot: Vec<f64>,
+    v_normal: Vec<f64>,
+    lift: Vec<f64>,
+    moment: Vec<f64>,
 }
 
 impl Model {
@@ -148,6 +304,10 @@ impl Model {
         let rho = case.environment.air_density;
         let chord = case.wing.chord;
         let b = 0.5 * chord;
+        let twist_cols = StripColumns::new(&strips, n, |s| &s.twist);
+        let normal_cols = StripColumns::new(&strips, n, |s| &s.normal);
+        let lift_cols = StripColumns::new(&strips, n, |s| &s.lift_load);
+        let moment_cols = StripColumns::new(&strips, n, |s| &s.moment_load);
         let mut m = Model {
             case: case.clone(),
             root_angle: case.root_angle(),
@@ -158,6 +318,10 @@ impl Model {
             mass_eff_inv: Mat::zeros(structure.n(), structure.n()),
             damping_rows: Vec::new(),
             mass_eff_inv_rows: Vec::new(),
+            twist_cols,
+            normal_cols,
+            lift_cols,
+            moment_cols,
             q: 0.5 * rho * speed * speed,
             tau: b / speed,
             chord,
@@ -220,10 +384,16 @@ impl Model {
     }
 
     pub fn workspace(&self) -> Workspace {
+        let padded = padded_strips(self.strips.len());
         Workspace {
             force: vec![0.0; self.n()],
             elastic: vec![0.0; self.n()],
             jac: StripJacobian::default(),
+            alpha: vec![0.0; padded],
+            phi_dot: vec![0.0; padded],
+            v_normal: vec![0.0; padded],
+            lift: vec![0.0; padded],
+            moment: vec![0.0; padded],
         }
     }
 
@@ -241,17 +411,67 @@ impl Model {
         dot(&s.twist, x)
     }
 
-    /// Kinematics of strip `i` from X and Ẋ (spec §4.1).
+    /// Kinematics of strip `i` from X and Ẋ (spec §4.1), rounded exactly as in the
+    /// right-hand side.
     pub fn kinematics(&self, i: usize, x: &[f64], xd: &[f64]) -> StripKinematics {
-        let s = &self.strips[i];
-        let phi = dot(&s.twist, x);
-        let phi_dot = dot(&s.twist, xd);
-        let v_normal = dot(&s.normal, xd);
+        let phi = self.twist_cols.entry(i, x);
+        let v_normal = self.normal_cols.entry(i, xd);
         StripKinematics {
             phi,
+            phi_dot: self.twist_cols.entry(i, xd),
+            v_normal,
+            alpha: self.strip_alpha(phi, v_normal, 1.0 / self.speed),
+        }
+    }
+
+    /// α = θ0 + φ − V_n/U (spec §4.1), with 1/U passed in (taken once per call, not per strip).
+    #[inline]
+    fn strip_alpha(&self, phi: f64, v_normal: f64, inv_speed: f64) -> f64 {
+        self.root_angle + phi - v_normal * inv_speed
+    }
+
+    /// α, φ̇ (and V_n as scratch) of every strip, padded to an even count (spec §4.1).
+    fn padded_angles(
+        &self,
+        x: &[f64],
+        xd: &[f64],
+        alpha: &mut [f64],
+        phi_dot: &mut [f64],
+        v_normal: &mut [f64],
+    ) {
+        self.twist_cols.mul(x, alpha);
+        self.normal_cols.mul(xd, v_normal);
+        let inv_speed = 1.0 / self.speed;
+        for (a, vn) in alpha.chunks_exact_mut(2).zip(v_normal.chunks_exact(2)) {
+            a[0] = self.strip_alpha(a[0], vn[0], inv_speed);
+            a[1] = self.strip_alpha(a[1], vn[1], inv_speed);
+        }
+        self.twist_cols.mul(xd, phi_dot);
+    }
+
+    /// Largest |α| over the strips at X, Ẋ (spec §4.1; the sampled peak angle of §6.5).
+    pub fn peak_alpha(&self, x: &[f64], xd: &[f64], ws: &mut Workspace) -> f64 {
+        let p = padded_strips(self.strips.len());
+        let Workspace {
+            alpha,
             phi_dot,
             v_normal,
-            alpha: self.root_angle + phi - v_normal / self.speed,
+            ..
+        } = ws;
+        self.padded_angles(x, xd, &mut alpha[..p], &mut phi_dot[..p], v_normal);
+        alpha[..self.strips.len()]
+            .iter()
+            .fold(0.0, |m, a| m.max(a.abs()))
+    }
+
+    /// α and φ̇ of every strip from X and Ẋ (spec §4.1), as [`Model::kinematics`] gives them;
+    /// `alpha` and `phi_dot` hold one entry per strip.
+    pub fn strip_angles(&self, x: &[f64], xd: &[f64], alpha: &mut [f64], phi_dot: &mut [f64]) {
+        let inv_speed = 1.0 / self.speed;
+        for (i, (a, pd)) in alpha.iter_mut().zip(phi_dot.iter_mut()).enumerate() {
+            let (phi, v_normal) = (self.twist_cols.entry(i, x), self.normal_cols.entry(i, xd));
+            *a = self.strip_alpha(phi, v_normal, inv_speed);
+            *pd = self.twist_cols.entry(i, xd);
         }
     }
 
@@ -299,18 +519,6 @@ impl Model {
         ma
     }
 
-    /// Lift and moment about the EA per unit span from the non-acceleration coefficient
-    /// parts (spec §4.6): C_L,rest = τ s_L φ̇ + C_Lγ + C_L2, likewise C_M, and
-    /// M_ea = q c (c C_M + e_q C_L1 + e_s C_L2).
-    fn strip_loads(&self, phi_dot: f64, c: &crate::aero::StripCoeffs) -> (f64, f64) {
-        let cl1 = self.tau * self.aero.lift.s * phi_dot + c.cl_gamma;
-        let cm = self.tau * self.aero.moment.s * phi_dot + c.cm_gamma + c.cm2;
-        let lift = self.q * self.chord * (cl1 + c.cl2);
-        let moment =
-            self.q * self.chord * (self.chord * cm + self.aero.e_q * cl1 + self.aero.e_s * c.cl2);
-        (lift, moment)
-    }
-
     /// f(y) of A ẏ = f(y) (spec §5). `gates[i]` = false holds strip i's stall off (onset delay,
     /// spec §4.7); `None` means every strip follows the static breakpoint.
     pub fn forces(&self, y: &[f64], gates: Option<&[bool]>, ws: &mut Workspace, f: &mut [f64]) {
@@ -318,39 +526,122 @@ impl Model {
         let ns = self.ns();
         let (x, rest) = y.split_at(n);
         let (xd, aero_states) = rest.split_at(n);
-        f[..n].copy_from_slice(xd);
+        let (f_x, f_rest) = f.split_at_mut(n);
+        let (f_xd, f_aero) = f_rest.split_at_mut(n);
+        f_x.copy_from_slice(xd);
         // Structural part of the Ẋ rows: F_g − C Ẋ − K X − f_nl(X).
         self.structure.elastic_force(x, &mut ws.elastic);
         let st = &self.structure;
-        for (r, row) in self.damping_rows.chunks_exact(n).enumerate() {
-            let cx: f64 = row.iter().zip(xd).map(|(a, b)| a * b).sum();
-            ws.force[r] = st.gravity_force[r] - cx - ws.elastic[r];
+        for (r, q) in ws.force.iter_mut().enumerate() {
+            let row = &self.damping_rows[r * n..(r + 1) * n];
+            *q = st.gravity_force[r] - dot2(row, xd) - ws.elastic[r];
         }
-        for (i, s) in self.strips.iter().enumerate() {
-            let k = self.kinematics(i, x, xd);
-            let gate = gates.is_none_or(|g| g[i]);
-            let off = i * ns;
-            let coeffs = self.aero.strip_rhs(
-                self.tau,
-                k.alpha,
-                k.phi_dot,
-                gate,
-                &aero_states[off..off + ns],
-                &mut f[2 * n + off..2 * n + off + ns],
-            );
-            let (lift, moment) = self.strip_loads(k.phi_dot, &coeffs);
-            self.scatter_load(s, lift, moment, &mut ws.force);
+        // Kinematics of all strips (spec §4.1), the ONERA equations per strip (§4.5), then the
+        // loads of all strips by the strip rule (§4.6).
+        let p = padded_strips(self.strips.len());
+        let Workspace {
+            force,
+            alpha,
+            phi_dot,
+            v_normal,
+            lift,
+            moment,
+            ..
+        } = ws;
+        let (alpha, phi_dot) = (&mut alpha[..p], &mut phi_dot[..p]);
+        self.padded_angles(x, xd, alpha, phi_dot, v_normal);
+        let k = self.aero.strip_constants(self.tau);
+        let loads = self.load_constants();
+        let nst = self.strips.len();
+        let (states, dstates) = (&aero_states[..nst * ns], &mut f_aero[..nst * ns]);
+        let (lift, moment) = (&mut lift[..p], &mut moment[..p]);
+        let mut block = StripBlock {
+            k: &k,
+            loads: &loads,
+            gates,
+            alpha,
+            phi_dot,
+            states,
+            dstates,
+            lift,
+            moment,
+        };
+        // Strips in blocks of four (lanes of the same code), then two, then one.
+        let mut i0 = 0;
+        while i0 + 4 <= nst {
+            self.strip_block::<F4>(i0, &mut block);
+            i0 += 4;
         }
-        f[n..2 * n].copy_from_slice(&ws.force);
+        if i0 + 2 <= nst {
+            self.strip_block::<F2>(i0, &mut block);
+            i0 += 2;
+        }
+        if i0 < nst {
+            self.strip_block::<f64>(i0, &mut block);
+        }
+        let (lift, moment) = (block.lift, block.moment);
+        self.lift_cols.add_transposed(lift, force);
+        self.moment_cols.add_transposed(moment, force);
+        f_xd.copy_from_slice(force);
+    }
+
+    /// The ONERA equations (spec §4.5) and the loads (§4.6) of strips i0 .. i0 + L::LANES.
+    #[inline(always)]
+    fn strip_block<L: Lanes>(&self, i0: usize, b: &mut StripBlock<'_>) {
+        let ns = self.ns();
+        let lanes = |v: &[f64]| L::from_fn(|l| v[i0 + l]);
+        let state_lanes = |m: usize| L::from_fn(|l| b.states[(i0 + l) * ns + m]);
+        let mut state = [L::splat(0.0); MAX_STRIP_STATES];
+        for (m, s) in state.iter_mut().enumerate().take(P_M + 1) {
+            *s = state_lanes(m);
+        }
+        if ns > X_M {
+            state[X_M] = state_lanes(X_M);
+        }
+        let stall = L::from_fn(|l| {
+            if b.gates.is_none_or(|g| g[i0 + l]) {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        let phi_dot = lanes(b.phi_dot);
+        let mut dstate = [L::splat(0.0); MAX_STRIP_STATES];
+        let coeffs =
+            self.aero
+                .strip_equations(b.k, lanes(b.alpha), phi_dot, stall, &state, &mut dstate);
+        for l in 0..L::LANES {
+            let d = &mut b.dstates[(i0 + l) * ns..(i0 + l + 1) * ns];
+            for (dm, v) in d.iter_mut().zip(&dstate) {
+                *dm = v.lane(l);
+            }
+        }
+        let (lift, moment) = b.loads.strip(phi_dot, &coeffs);
+        for l in 0..L::LANES {
+            b.lift[i0 + l] = lift.lane(l);
+            b.moment[i0 + l] = moment.lane(l);
+        }
+    }
+
+    fn load_constants(&self) -> LoadConstants {
+        let qc = self.q * self.chord;
+        LoadConstants {
+            tau_s_lift: self.tau * self.aero.lift.s,
+            tau_s_moment: self.tau * self.aero.moment.s,
+            qc,
+            qc_c: qc * self.chord,
+            qc_eq: qc * self.aero.e_q,
+            qc_es: qc * self.aero.e_s,
+        }
     }
 
     /// ẏ = A⁻¹ f(y): the explicit form the time integrator uses.
     pub fn rhs(&self, y: &[f64], gates: Option<&[bool]>, ws: &mut Workspace, dy: &mut [f64]) {
         self.forces(y, gates, ws, dy);
         let n = self.n();
-        ws.force.copy_from_slice(&dy[n..2 * n]);
-        for (r, row) in self.mass_eff_inv_rows.chunks_exact(n).enumerate() {
-            dy[n + r] = row.iter().zip(&ws.force).map(|(a, b)| a * b).sum();
+        // `ws.force` still holds f's Ẋ rows (copied into dy by `forces`).
+        for (r, d) in dy[n..2 * n].iter_mut().enumerate() {
+            *d = dot2(&self.mass_eff_inv_rows[r * n..(r + 1) * n], &ws.force);
         }
     }
 

@@ -7,8 +7,10 @@
 //! τ s_z α̇ + τ² k_z θ̈ itself (spec §4.5).
 
 mod describing;
+mod lanes;
 
 pub use describing::{attached_phasors, onera_lag, stall_harmonics, StallHarmonics, StallResponse};
+pub use lanes::{Lanes, F2, F4};
 
 use crate::case::{AngleReference, Case, DeficitMomentReference, OneraLinear, StallModel};
 
@@ -117,6 +119,55 @@ pub struct StripJacobian {
     pub d_coeffs: [[f64; JAC_COLS]; 4],
 }
 
+/// Coefficients of r e and of its mean (see `AeroParams::re_polys`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct RePolys {
+    re: [f64; 4],
+    mean_re: [f64; 4],
+}
+
+impl RePolys {
+    /// r e at u² = ΔC_L² (spec §4.5).
+    #[inline(always)]
+    fn re<L: Lanes>(&self, u2: L) -> L {
+        let [c1, c3, c5, c7] = self.re.map(L::splat);
+        c1 + u2 * (c3 + u2 * (c5 + u2 * c7))
+    }
+
+    /// ∫₀^s r(a_nL σ) e(a_nL σ) dσ divided by s, at u² = (a_nL s)²: Γ_z = a_nz s · this, so
+    /// that Γ_M needs no a_nL ≠ 0 (spec §4.5).
+    #[inline(always)]
+    fn mean_re<L: Lanes>(&self, u2: L) -> L {
+        let [m1, m3, m5, m7] = self.mean_re.map(L::splat);
+        m1 + u2 * (m3 + u2 * (m5 + u2 * m7))
+    }
+}
+
+/// [`StripCoeffs`] of one strip (`L` = f64) or of a pair ([`F2`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LaneCoeffs<L> {
+    pub cl_gamma: L,
+    pub cm_gamma: L,
+    pub cl2: L,
+    pub cm2: L,
+}
+
+/// What [`AeroParams::strip_rhs_with`] needs that depends on the speed only (τ_r = b/U) and
+/// on the case: computed once per right-hand side instead of once per strip.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StripConstants {
+    /// τ_r = b/U (s).
+    pub tau: f64,
+    inv_tau: f64,
+    /// 1/τ_f = 1/(filter_time_scale τ_r).
+    inv_tf: f64,
+    lift_tau_sigma: f64,
+    moment_tau_sigma: f64,
+    /// The moment has a lag state (λ_M ≠ 0).
+    moment_lag: bool,
+    polys: RePolys,
+}
+
 /// ΔC, Γ and their α-derivatives at one α (stall gated in).
 #[derive(Debug, Clone, Copy, Default)]
 struct StallPoint {
@@ -203,14 +254,23 @@ impl AeroParams {
     /// Signed excess over the breakpoint, α − α_st above, α + α_st below −α_st on the mirror
     /// branch, else 0; and whether α is on a stalled branch (spec §4.4).
     fn excess(&self, alpha: f64) -> (f64, bool) {
+        let s = self.excess_lanes(alpha);
+        (s, s != 0.0)
+    }
+
+    /// The signed excess of [`excess`](Self::excess) per lane, branch-free in α: above the
+    /// breakpoint (α − α_st)⁺ = α − α_st, below the mirror one (α + α_st)⁻ = α + α_st, and
+    /// exactly 0 in between (also for NaN), as the comparisons give it.
+    #[inline(always)]
+    fn excess_lanes<L: Lanes>(&self, alpha: L) -> L {
         if !self.stall_on {
-            (0.0, false)
-        } else if alpha > self.alpha_st {
-            (alpha - self.alpha_st, true)
-        } else if self.symmetric && alpha < -self.alpha_st {
-            (alpha + self.alpha_st, true)
+            return L::splat(0.0);
+        }
+        let above = (alpha - L::splat(self.alpha_st)).positive_part();
+        if self.symmetric {
+            above + (alpha + L::splat(self.alpha_st)).negative_part()
         } else {
-            (0.0, false)
+            above
         }
     }
 
@@ -227,31 +287,39 @@ impl AeroParams {
         (self.a_nm * s, if on { self.a_nm } else { 0.0 })
     }
 
-    /// Coefficients of r e = c1 + c3 u² + c5 u⁴ + c7 u⁶ in u = ΔC_L (spec §4.5).
-    fn re_poly(&self) -> [f64; 4] {
+    /// Coefficients of r e = c1 + c3 u² + c5 u⁴ + c7 u⁶ in u = ΔC_L (spec §4.5), and of its
+    /// mean over [0, u], c1 + c3 u²/3 + c5 u⁴/5 + c7 u⁶/7 (divided once here, not per call).
+    fn re_polys(&self) -> RePolys {
         let [r0, r2] = self.sqrt_r;
         let [e0, e2] = self.e;
-        [
+        let re = [
             r0 * r0 * e0,
             r0 * r0 * e2 + 2.0 * r0 * r2 * e0,
             2.0 * r0 * r2 * e2 + r2 * r2 * e0,
             r2 * r2 * e2,
-        ]
+        ];
+        RePolys {
+            re,
+            mean_re: [re[0], re[1] / 3.0, re[2] / 5.0, re[3] / 7.0],
+        }
     }
 
     /// Γ_z(α) = ∫^α r e dΔC_z/dα dα for z = L, M, and dΓ_z/dα = r e dΔC_z/dα (spec §4.5).
     /// Odd in α on the mirror branch.
     pub fn gamma(&self, alpha: f64) -> ([f64; 2], [f64; 2]) {
+        self.gamma_with(&self.re_polys(), alpha)
+    }
+
+    /// [`gamma`](Self::gamma) with the polynomial coefficients precomputed (the strip loop).
+    fn gamma_with(&self, p: &RePolys, alpha: f64) -> ([f64; 2], [f64; 2]) {
         let (s, on) = self.excess(alpha);
         if !on {
             return ([0.0; 2], [0.0; 2]);
         }
-        let [c1, c3, c5, c7] = self.re_poly();
         let u = self.a_nl * s;
         let u2 = u * u;
-        // ∫₀^s r(a_nL σ) e(a_nL σ) dσ divided by s, so that Γ_M needs no a_nL ≠ 0.
-        let mean_re = c1 + u2 * (c3 / 3.0 + u2 * (c5 / 5.0 + u2 * c7 / 7.0));
-        let re = c1 + u2 * (c3 + u2 * (c5 + u2 * c7));
+        let mean_re = p.mean_re(u2);
+        let re = p.re(u2);
         (
             [self.a_nl * s * mean_re, self.a_nm * s * mean_re],
             [self.a_nl * re, self.a_nm * re],
@@ -313,6 +381,19 @@ impl AeroParams {
         }
     }
 
+    /// The per-speed constants of [`strip_rhs_with`](Self::strip_rhs_with) at τ_r = `tau`.
+    pub fn strip_constants(&self, tau: f64) -> StripConstants {
+        StripConstants {
+            tau,
+            inv_tau: 1.0 / tau,
+            inv_tf: 1.0 / (tau * self.filter_time_scale),
+            lift_tau_sigma: tau * self.lift.sigma,
+            moment_tau_sigma: tau * self.moment.sigma,
+            moment_lag: self.states_per_strip() > X_M,
+            polys: self.re_polys(),
+        }
+    }
+
     /// The acceleration-free ONERA strip equations (spec §4.5). `tau` = b/U. `gate` = false
     /// forces ΔC ≡ 0 and Γ ≡ 0 (stall-onset delay not yet elapsed, spec §4.7); with no delay
     /// pass true. Writes d(states)/dt into `dstate` and returns C_Lγ, C_Mγ (circulatory, with
@@ -328,30 +409,106 @@ impl AeroParams {
         state: &[f64],
         dstate: &mut [f64],
     ) -> StripCoeffs {
-        let (cl_gamma, dx_l) = lag_part(&self.lift, tau, alpha, theta_dot, state[X_L]);
+        self.strip_rhs_with(
+            &self.strip_constants(tau),
+            alpha,
+            theta_dot,
+            gate,
+            state,
+            dstate,
+        )
+    }
+
+    /// [`strip_rhs`](Self::strip_rhs) with the per-speed constants of
+    /// [`strip_constants`](Self::strip_constants) (reciprocals of τ_r and τ_f instead of five
+    /// divisions per strip).
+    pub fn strip_rhs_with(
+        &self,
+        k: &StripConstants,
+        alpha: f64,
+        theta_dot: f64,
+        gate: bool,
+        state: &[f64],
+        dstate: &mut [f64],
+    ) -> StripCoeffs {
+        let n = self.states_per_strip();
+        let mut s = [0.0; MAX_STRIP_STATES];
+        s[..n].copy_from_slice(&state[..n]);
+        let mut d = [0.0; MAX_STRIP_STATES];
+        let stall = if gate { 1.0 } else { 0.0 };
+        let c = self.strip_equations(k, alpha, theta_dot, stall, &s, &mut d);
+        dstate[..n].copy_from_slice(&d[..n]);
+        StripCoeffs {
+            cl_gamma: c.cl_gamma,
+            cm_gamma: c.cm_gamma,
+            cl2: c.cl2,
+            cm2: c.cm2,
+        }
+    }
+
+    /// The acceleration-free strip equations (spec §4.5) of one strip (`L` = f64) or of two
+    /// side by side ([`F2`]): the one implementation behind [`strip_rhs`](Self::strip_rhs).
+    /// `stall` is 1 where stall is gated in and 0 where the onset delay holds it off (§4.7);
+    /// `state` and `dstate` hold `states_per_strip()` entries (the rest are ignored / left).
+    /// Branch-free in the lanes' values: the stall breakpoint is a max/min, not a branch, so
+    /// two strips on different sides of it share one code path.
+    #[inline(always)]
+    pub fn strip_equations<L: Lanes>(
+        &self,
+        k: &StripConstants,
+        alpha: L,
+        theta_dot: L,
+        stall: L,
+        state: &[L; MAX_STRIP_STATES],
+        dstate: &mut [L; MAX_STRIP_STATES],
+    ) -> LaneCoeffs<L> {
+        let (cl_gamma, dx_l) = lag_part(
+            &self.lift,
+            k.lift_tau_sigma,
+            k.inv_tau,
+            alpha,
+            theta_dot,
+            state[X_L],
+        );
         dstate[X_L] = dx_l;
-        let cm_gamma = if self.states_per_strip() > X_M {
-            let (cm, dx_m) = lag_part(&self.moment, tau, alpha, theta_dot, state[X_M]);
+        let cm_gamma = if k.moment_lag {
+            let (cm, dx_m) = lag_part(
+                &self.moment,
+                k.moment_tau_sigma,
+                k.inv_tau,
+                alpha,
+                theta_dot,
+                state[X_M],
+            );
             dstate[X_M] = dx_m;
             cm
         } else {
-            self.moment.alpha * (self.moment.a0 * alpha + tau * self.moment.sigma * theta_dot)
+            let m = &self.moment;
+            L::splat(m.alpha) * (L::splat(m.a0) * alpha + L::splat(k.moment_tau_sigma) * theta_dot)
         };
 
-        // Spec §4.5 with τ_f = filter_time_scale τ_r (spec §4.4):
-        // τ_f Ċ_z2 = p_z − Γ_z, τ_f ṗ_z = −a (p_z − Γ_z) − r C_z2 − r ΔC_z, a, r of ΔC_L.
-        let tf = tau * self.filter_time_scale;
-        let st = self.stall_point(alpha, gate);
-        let fc = self.filter_coeffs(st.dcl);
-        for (c2, p, dc, g) in [
-            (C_L2, P_L, st.dcl, st.gamma[0]),
-            (C_M2, P_M, st.dcm, st.gamma[1]),
-        ] {
+        // ΔC_z = a_nz s and Γ_z = a_nz s · mean(r e) with s the excess over the breakpoint
+        // (spec §4.4, §4.5), all zero where stall is not gated in.
+        let s = self.excess_lanes(alpha) * stall;
+        let (dcl, dcm) = (L::splat(self.a_nl) * s, L::splat(self.a_nm) * s);
+        let u2 = dcl * dcl;
+        let mean_re = k.polys.mean_re(u2);
+        let gamma = [
+            L::splat(self.a_nl) * s * mean_re,
+            L::splat(self.a_nm) * s * mean_re,
+        ];
+        // a, r of ΔC_L (spec §4.3), as `filter_coeffs`.
+        let a = L::splat(self.a[0]) + L::splat(self.a[1]) * u2;
+        let sr = L::splat(self.sqrt_r[0]) + L::splat(self.sqrt_r[1]) * u2;
+        let r = sr * sr;
+        // τ_f Ċ_z2 = p_z − Γ_z, τ_f ṗ_z = −a (p_z − Γ_z) − r C_z2 − r ΔC_z (spec §4.5, τ_f of §4.4).
+        let inv_tf = L::splat(k.inv_tf);
+        for (c2, p, dc, g) in [(C_L2, P_L, dcl, gamma[0]), (C_M2, P_M, dcm, gamma[1])] {
             let q = state[p] - g;
-            dstate[c2] = q / tf;
-            dstate[p] = (-fc.a * q - fc.r * (state[c2] + dc)) / tf;
+            dstate[c2] = q * inv_tf;
+            dstate[p] = (-a * q - r * (state[c2] + dc)) * inv_tf;
         }
-        StripCoeffs {
+        LaneCoeffs {
             cl_gamma,
             cm_gamma,
             cl2: state[C_L2],
@@ -429,13 +586,24 @@ fn lag_rest(o: &OneraLinear, alpha: f64) -> f64 {
 /// C_zγ and ẋ_z of the attached lag (spec §4.5): x_z = C_zγ − α_z w, w = a_0z α + τ σ_z θ̇,
 /// τ ẋ_z + λ_z x_z = λ_z (1 − α_z) w. With λ_z = 0 the part is algebraic; the lift's slot
 /// is then kept (fixed layout) but decoupled and relaxing at 1/τ, so that it adds no
-/// spurious neutral eigenvalue to a linearised model.
-fn lag_part(o: &OneraLinear, tau: f64, alpha: f64, theta_dot: f64, x: f64) -> (f64, f64) {
-    let w = o.a0 * alpha + tau * o.sigma * theta_dot;
+/// spurious neutral eigenvalue to a linearised model. `tau_sigma` = τ σ_z, `inv_tau` = 1/τ.
+#[inline(always)]
+fn lag_part<L: Lanes>(
+    o: &OneraLinear,
+    tau_sigma: f64,
+    inv_tau: f64,
+    alpha: L,
+    theta_dot: L,
+    x: L,
+) -> (L, L) {
+    let w = L::splat(o.a0) * alpha + L::splat(tau_sigma) * theta_dot;
     if o.lambda != 0.0 {
-        (x + o.alpha * w, o.lambda * ((1.0 - o.alpha) * w - x) / tau)
+        (
+            x + L::splat(o.alpha) * w,
+            L::splat(o.lambda) * (L::splat(1.0 - o.alpha) * w - x) * L::splat(inv_tau),
+        )
     } else {
-        (o.alpha * w, -x / tau)
+        (L::splat(o.alpha) * w, -x * L::splat(inv_tau))
     }
 }
 

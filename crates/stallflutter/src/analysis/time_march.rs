@@ -187,13 +187,6 @@ fn twist(m: &Model, theta: &[f64], x: &[f64]) -> f64 {
         .sum()
 }
 
-fn peak_alpha(m: &Model, y: &[f64]) -> f64 {
-    let n = m.n();
-    (0..m.strips.len())
-        .map(|i| m.kinematics(i, &y[..n], &y[n..2 * n]).alpha.abs())
-        .fold(0.0, f64::max)
-}
-
 /// Stall-onset gates (spec §4.7): per strip, stall switches on once |α| has stayed beyond
 /// α_st for the delay, off as soon as it is back inside; the aero layer jumps p_z with Γ_z so
 /// that τ Ċ_z2 = p_z − Γ_z stays continuous. Returns true if the state changed.
@@ -261,7 +254,10 @@ pub fn run(
     let mut signals = Signals::default();
     let mut next_sample = settings.settle;
     let mut divergence: Option<Divergence> = None;
-    let mut buf = vec![0.0; model.dim()];
+    // Dense output of X and Ẋ only: the sampled signals need nothing else.
+    let mut buf = vec![0.0; 2 * n];
+    // The observer's own scratch (the system's is borrowed by the integrator).
+    let mut observer_ws = model.workspace();
     let mut last_progress = 0.0;
     let mut solver = Dopri5::new(model.dim());
     let ode = settings.ode_settings(model);
@@ -276,7 +272,9 @@ pub fn run(
             signals
                 .midspan_velocity
                 .push(flap(model, &probes.mid_psi, &buf[n..2 * n]));
-            signals.peak_alpha.push(peak_alpha(model, &buf));
+            signals
+                .peak_alpha
+                .push(model.peak_alpha(&buf[..n], &buf[n..2 * n], &mut observer_ws));
             next_sample += settings.sample_dt;
         }
         let yv = &*step.y;
