@@ -5,7 +5,7 @@
 //! re-derives the physics. The strip kinematics are those of spec §4.1, the loads §4.6; the
 //! per-strip ONERA equations come from [`crate::aero`], the structure from [`crate::structure`].
 
-use crate::aero::{AeroParams, LaneCoeffs, Lanes, StripConstants, StripJacobian, F2, F4};
+use crate::aero::{AeroParams, LaneCoeffs, Lanes, StripConstants, StripJacobian, F2};
 use crate::aero::{MAX_STRIP_STATES, P_M, X_M};
 use crate::case::{Case, StallModel};
 use crate::structure::{Structure, StructureError};
@@ -36,42 +36,95 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// a · b over min(len) entries with two interleaved partial sums (even and odd entries): the
-/// plain running sum of `dot` is one chain of dependent adds; pairs map onto SSE2 registers.
+/// a · b over min(len) entries with four partial sums (entry i into sum i mod 4): a plain
+/// running sum is one chain of dependent adds; these overlap and fill SSE2 registers.
 /// Rounds differently from `dot`.
 #[inline]
-fn dot2(a: &[f64], b: &[f64]) -> f64 {
+fn dot4(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
-    let (ca, cb) = (a.chunks_exact(2), b.chunks_exact(2));
-    let tail = match (ca.remainder(), cb.remainder()) {
-        ([x], [y]) => x * y,
-        _ => 0.0,
-    };
-    let mut acc = [0.0f64; 2];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut acc = [0.0f64; 4];
     for (x, y) in ca.zip(cb) {
         acc[0] += x[0] * y[0];
         acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
     }
-    (acc[0] + acc[1]) + tail
+    for (j, (x, y)) in ra.iter().zip(rb).enumerate() {
+        acc[j] += x * y;
+    }
+    (acc[0] + acc[2]) + (acc[1] + acc[3])
 }
 
-/// One kind of per-strip row (twist t_i, normal n_i, unit lift or moment load) stored by
-/// coordinate, keeping only the coordinates with a non-zero entry (Φ for the twist and the
-/// moment, V and W for the lift): `values[c · padded + i]` is strip i's entry at coordinate
-/// `coords[c]`. The strip count is padded to even with zero entries, so that the loops over
-/// strips go in pairs (SSE2 registers) with no remainder; a product with a state vector is a
-/// few such loops, independent per strip, and the transposed product a few dot products.
+/// The strip count rounded up to even: per-strip scratch and map outputs are padded so that
+/// their loops go in pairs (SSE2 registers) with no remainder.
+fn padded_strips(strips: usize) -> usize {
+    strips + strips % 2
+}
+
+/// An affine map y ↦ c + A y stored by input (column-major: the outputs of one input are
+/// contiguous), keeping the inputs whose column is not zero. The output count is even.
+#[derive(Debug, Clone, Default)]
+struct ColumnMap {
+    constant: Vec<f64>,
+    inputs: Vec<usize>,
+    columns: Vec<f64>,
+}
+
+impl ColumnMap {
+    /// From a dense column-major matrix (`outputs` × `inputs`) and the constant.
+    fn from_dense(constant: Vec<f64>, dense: &[f64]) -> ColumnMap {
+        let m = constant.len();
+        let mut map = ColumnMap {
+            constant,
+            ..ColumnMap::default()
+        };
+        for (j, col) in dense.chunks_exact(m.max(1)).enumerate() {
+            if col.iter().any(|v| *v != 0.0) {
+                map.inputs.push(j);
+                map.columns.extend_from_slice(col);
+            }
+        }
+        map
+    }
+
+    /// out = c + A y (all outputs), summed in the order of the inputs.
+    fn apply(&self, y: &[f64], out: &mut [f64]) {
+        let m = self.constant.len();
+        let out = &mut out[..m];
+        out.copy_from_slice(&self.constant);
+        for (c, &j) in self.inputs.iter().enumerate() {
+            let v = y[j];
+            let col = &self.columns[c * m..(c + 1) * m];
+            for (o, a) in out.chunks_exact_mut(2).zip(col.chunks_exact(2)) {
+                o[0] += a[0] * v;
+                o[1] += a[1] * v;
+            }
+        }
+    }
+
+    /// Output i of [`ColumnMap::apply`] alone, rounded exactly as there; `y(j)` is input j.
+    fn entry_with(&self, i: usize, y: impl Fn(usize) -> f64) -> f64 {
+        let m = self.constant.len();
+        let mut s = self.constant[i];
+        for (c, &j) in self.inputs.iter().enumerate() {
+            s += self.columns[c * m + i] * y(j);
+        }
+        s
+    }
+}
+
+/// One kind of unit strip load (lift or moment, the `Strip` fields `lift_load` and
+/// `moment_load`) stored by coordinate, keeping the coordinates where some strip's entry is
+/// not zero (V and W for the lift, Φ for the moment): `values[c · padded + i]` is strip i's
+/// entry at coordinate `coords[c]`, zero for the padding strips.
 #[derive(Debug, Clone, Default)]
 struct StripColumns {
     coords: Vec<usize>,
     values: Vec<f64>,
     padded: usize,
-}
-
-/// The strip count rounded up to even.
-fn padded_strips(strips: usize) -> usize {
-    strips + strips % 2
 }
 
 impl StripColumns {
@@ -91,56 +144,42 @@ impl StripColumns {
         out
     }
 
-    fn column(&self, c: usize) -> &[f64] {
-        &self.values[c * self.padded..(c + 1) * self.padded]
-    }
-
-    /// out_i = Σ_k A_ik v_k for every (padded) strip i, summed in the order of `coords`.
-    fn mul(&self, v: &[f64], out: &mut [f64]) {
-        let out = &mut out[..self.padded];
-        let Some((&k0, rest)) = self.coords.split_first() else {
-            out.fill(0.0);
-            return;
-        };
-        let vk = v[k0];
-        for (o, a) in out.chunks_exact_mut(2).zip(self.column(0).chunks_exact(2)) {
-            o[0] = a[0] * vk;
-            o[1] = a[1] * vk;
-        }
-        for (c, &k) in rest.iter().enumerate() {
-            let vk = v[k];
-            for (o, a) in out
-                .chunks_exact_mut(2)
-                .zip(self.column(c + 1).chunks_exact(2))
-            {
-                o[0] += a[0] * vk;
-                o[1] += a[1] * vk;
-            }
-        }
-    }
-
-    /// Σ_k A_ik v_k for strip `i` alone, rounded exactly as [`StripColumns::mul`].
-    fn entry(&self, i: usize, v: &[f64]) -> f64 {
-        let mut terms = self
-            .coords
-            .iter()
-            .enumerate()
-            .map(|(c, &k)| self.values[c * self.padded + i] * v[k]);
-        let first = terms.next().unwrap_or(0.0);
-        terms.fold(first, |s, t| s + t)
-    }
-
-    /// out_k += Σ_i A_ik w_i (the transposed product: loads per strip to generalised forces);
-    /// `w` has one entry per padded strip.
+    /// out_k += Σ_i A_ik w_i over the (padded) strips: the strip rule of spec §4.6.
     fn add_transposed(&self, w: &[f64], out: &mut [f64]) {
-        let w = &w[..self.padded];
+        let p = self.padded;
+        let w = &w[..p];
         for (c, &k) in self.coords.iter().enumerate() {
-            out[k] += dot2(self.column(c), w);
+            out[k] += dot4(&self.values[c * p..(c + 1) * p], w);
         }
     }
 }
 
-/// Products of constants in the strip loads, taken once per right-hand side.
+/// The kinematics of every strip before the 1/U scaling (spec §4.1): α = θ0 + T X − N Ẋ/U,
+/// dense column-major over [X, Ẋ] (P × 2n, P = padded strips): `base` holds T and
+/// `per_speed` the −N that 1/U multiplies.
+#[derive(Debug, Clone, Default)]
+struct AlphaParts {
+    constant: Vec<f64>,
+    base: Vec<f64>,
+    per_speed: Vec<f64>,
+}
+
+/// The right-hand side's maps and matrices.
+#[derive(Debug, Clone, Default)]
+struct Maps {
+    /// α of the padded strips from y at the model's speed (rebuilt by `set_speed`).
+    alpha: ColumnMap,
+    /// φ̇ = T Ẋ of the padded strips from y.
+    phi_dot: ColumnMap,
+    alpha_parts: AlphaParts,
+    lift: StripColumns,
+    moment: StripColumns,
+    /// Rows of [(M − M_a)⁻¹, −(M − M_a)⁻¹ C] (n × 2n, row-major): Ẍ = this · [F, Ẋ] with
+    /// F = F_g − K X − f_nl + Q the forces other than damping.
+    accel: Vec<f64>,
+}
+
+/// Products of constants in the strip loads.
 #[derive(Debug, Clone, Copy)]
 struct LoadConstants {
     tau_s_lift: f64,
@@ -152,6 +191,18 @@ struct LoadConstants {
 }
 
 impl LoadConstants {
+    /// At s = q c and τ_r = `tau`.
+    fn new(aero: &AeroParams, qc: f64, tau: f64) -> LoadConstants {
+        LoadConstants {
+            tau_s_lift: tau * aero.lift.s,
+            tau_s_moment: tau * aero.moment.s,
+            qc,
+            qc_c: qc * aero.chord,
+            qc_eq: qc * aero.e_q,
+            qc_es: qc * aero.e_s,
+        }
+    }
+
     /// Lift and moment about the EA per unit span from the non-acceleration coefficient
     /// parts (spec §4.6): C_L,rest = τ s_L φ̇ + C_Lγ + C_L2, likewise C_M, and
     /// M_ea = q c (c C_M + e_q C_L1 + e_s C_L2).
@@ -166,7 +217,7 @@ impl LoadConstants {
     }
 }
 
-/// What the loop over strips in [`Model::forces`] reads and writes.
+/// What the loop over strips in the right-hand side reads and writes.
 struct StripBlock<'a> {
     k: &'a StripConstants,
     loads: &'a LoadConstants,
@@ -216,16 +267,8 @@ pub struct Model {
     pub aero_mass: Mat<f64>,
     /// (M − M_a)⁻¹.
     mass_eff_inv: Mat<f64>,
-    /// Row-major copies of C and (M − M_a)⁻¹ for the right-hand side's matrix–vector products
-    /// (plain slices vectorise; indexed `Mat` access is bounds-checked).
-    damping_rows: Vec<f64>,
-    mass_eff_inv_rows: Vec<f64>,
-    /// The strips' twist rows t_i, normal rows n_i and unit loads (the `Strip` fields of the
-    /// same names) batched over strips for the right-hand side.
-    twist_cols: StripColumns,
-    normal_cols: StripColumns,
-    lift_cols: StripColumns,
-    moment_cols: StripColumns,
+    /// The right-hand side's maps (kinematics, strip rule, (M − M_a)⁻¹).
+    maps: Maps,
     /// Dynamic pressure q = ½ρU².
     pub q: f64,
     /// τ_r = b/U.
@@ -239,12 +282,13 @@ pub struct Workspace {
     force: Vec<f64>,
     elastic: Vec<f64>,
     jac: StripJacobian,
-    /// Per (padded) strip: α, φ̇, V_n, then lift and moment per unit span.
+    /// Per padded strip: α, φ̇, lift and moment per unit span.
     alpha: Vec<f64>,
     phi_dot: Vec<f64>,
-    v_normal: Vec<f64>,
     lift: Vec<f64>,
     moment: Vec<f64>,
+    /// [F, Ẋ] for the acceleration rows.
+    accel_in: Vec<f64>,
 }
 
 impl Model {
@@ -304,10 +348,6 @@ impl Model {
         let rho = case.environment.air_density;
         let chord = case.wing.chord;
         let b = 0.5 * chord;
-        let twist_cols = StripColumns::new(&strips, n, |s| &s.twist);
-        let normal_cols = StripColumns::new(&strips, n, |s| &s.normal);
-        let lift_cols = StripColumns::new(&strips, n, |s| &s.lift_load);
-        let moment_cols = StripColumns::new(&strips, n, |s| &s.moment_load);
         let mut m = Model {
             case: case.clone(),
             root_angle: case.root_angle(),
@@ -316,12 +356,7 @@ impl Model {
             strips,
             aero_mass: Mat::zeros(structure.n(), structure.n()),
             mass_eff_inv: Mat::zeros(structure.n(), structure.n()),
-            damping_rows: Vec::new(),
-            mass_eff_inv_rows: Vec::new(),
-            twist_cols,
-            normal_cols,
-            lift_cols,
-            moment_cols,
+            maps: Maps::default(),
             q: 0.5 * rho * speed * speed,
             tau: b / speed,
             chord,
@@ -333,18 +368,14 @@ impl Model {
         if (0..inv.nrows()).any(|i| (0..inv.ncols()).any(|j| !inv[(i, j)].is_finite())) {
             return Err(ModelError::SingularMass(speed));
         }
-        let rows = |a: &Mat<f64>| {
-            (0..a.nrows())
-                .flat_map(|r| (0..a.ncols()).map(move |c| a[(r, c)]))
-                .collect::<Vec<f64>>()
-        };
-        m.damping_rows = rows(&m.structure.damping);
-        m.mass_eff_inv_rows = rows(&inv);
         m.mass_eff_inv = inv;
+        m.maps = m.build_maps();
+        m.maps.alpha = m.alpha_map();
         Ok(m)
     }
 
-    /// Change the airspeed in place: only q and τ depend on U (M_a does not, spec §4.5).
+    /// Change the airspeed in place: q and τ depend on U (M_a does not, spec §4.5), and so
+    /// does α's map (its V_n/U part).
     pub fn set_speed(&mut self, speed: f64) -> Result<(), ModelError> {
         if !(speed > 0.0 && speed.is_finite()) {
             return Err(ModelError::Speed(speed));
@@ -353,6 +384,7 @@ impl Model {
         self.speed = speed;
         self.q = 0.5 * rho * speed * speed;
         self.tau = 0.5 * self.chord / speed;
+        self.maps.alpha = self.alpha_map();
         Ok(())
     }
 
@@ -384,16 +416,16 @@ impl Model {
     }
 
     pub fn workspace(&self) -> Workspace {
-        let padded = padded_strips(self.strips.len());
+        let p = padded_strips(self.strips.len());
         Workspace {
             force: vec![0.0; self.n()],
             elastic: vec![0.0; self.n()],
             jac: StripJacobian::default(),
-            alpha: vec![0.0; padded],
-            phi_dot: vec![0.0; padded],
-            v_normal: vec![0.0; padded],
-            lift: vec![0.0; padded],
-            moment: vec![0.0; padded],
+            alpha: vec![0.0; p],
+            phi_dot: vec![0.0; p],
+            lift: vec![0.0; p],
+            moment: vec![0.0; p],
+            accel_in: vec![0.0; 2 * self.n()],
         }
     }
 
@@ -411,55 +443,25 @@ impl Model {
         dot(&s.twist, x)
     }
 
-    /// Kinematics of strip `i` from X and Ẋ (spec §4.1), rounded exactly as in the
+    /// Kinematics of strip `i` from X and Ẋ (spec §4.1); α and φ̇ rounded exactly as in the
     /// right-hand side.
     pub fn kinematics(&self, i: usize, x: &[f64], xd: &[f64]) -> StripKinematics {
-        let phi = self.twist_cols.entry(i, x);
-        let v_normal = self.normal_cols.entry(i, xd);
+        let s = &self.strips[i];
+        let n = self.n();
+        let y = |j: usize| if j < n { x[j] } else { xd[j - n] };
         StripKinematics {
-            phi,
-            phi_dot: self.twist_cols.entry(i, xd),
-            v_normal,
-            alpha: self.strip_alpha(phi, v_normal, 1.0 / self.speed),
+            phi: dot(&s.twist, x),
+            phi_dot: self.maps.phi_dot.entry_with(i, y),
+            v_normal: dot(&s.normal, xd),
+            alpha: self.maps.alpha.entry_with(i, y),
         }
     }
 
-    /// α = θ0 + φ − V_n/U (spec §4.1), with 1/U passed in (taken once per call, not per strip).
-    #[inline]
-    fn strip_alpha(&self, phi: f64, v_normal: f64, inv_speed: f64) -> f64 {
-        self.root_angle + phi - v_normal * inv_speed
-    }
-
-    /// α, φ̇ (and V_n as scratch) of every strip, padded to an even count (spec §4.1).
-    fn padded_angles(
-        &self,
-        x: &[f64],
-        xd: &[f64],
-        alpha: &mut [f64],
-        phi_dot: &mut [f64],
-        v_normal: &mut [f64],
-    ) {
-        self.twist_cols.mul(x, alpha);
-        self.normal_cols.mul(xd, v_normal);
-        let inv_speed = 1.0 / self.speed;
-        for (a, vn) in alpha.chunks_exact_mut(2).zip(v_normal.chunks_exact(2)) {
-            a[0] = self.strip_alpha(a[0], vn[0], inv_speed);
-            a[1] = self.strip_alpha(a[1], vn[1], inv_speed);
-        }
-        self.twist_cols.mul(xd, phi_dot);
-    }
-
-    /// Largest |α| over the strips at X, Ẋ (spec §4.1; the sampled peak angle of §6.5).
-    pub fn peak_alpha(&self, x: &[f64], xd: &[f64], ws: &mut Workspace) -> f64 {
-        let p = padded_strips(self.strips.len());
-        let Workspace {
-            alpha,
-            phi_dot,
-            v_normal,
-            ..
-        } = ws;
-        self.padded_angles(x, xd, &mut alpha[..p], &mut phi_dot[..p], v_normal);
-        alpha[..self.strips.len()]
+    /// Largest |α| over the strips at y = [X, Ẋ, …] (only X and Ẋ are read; spec §4.1, the
+    /// sampled peak angle of §6.5).
+    pub fn peak_alpha(&self, y: &[f64], ws: &mut Workspace) -> f64 {
+        self.maps.alpha.apply(y, &mut ws.alpha);
+        ws.alpha[..self.strips.len()]
             .iter()
             .fold(0.0, |m, a| m.max(a.abs()))
     }
@@ -467,11 +469,11 @@ impl Model {
     /// α and φ̇ of every strip from X and Ẋ (spec §4.1), as [`Model::kinematics`] gives them;
     /// `alpha` and `phi_dot` hold one entry per strip.
     pub fn strip_angles(&self, x: &[f64], xd: &[f64], alpha: &mut [f64], phi_dot: &mut [f64]) {
-        let inv_speed = 1.0 / self.speed;
+        let n = self.n();
+        let y = |j: usize| if j < n { x[j] } else { xd[j - n] };
         for (i, (a, pd)) in alpha.iter_mut().zip(phi_dot.iter_mut()).enumerate() {
-            let (phi, v_normal) = (self.twist_cols.entry(i, x), self.normal_cols.entry(i, xd));
-            *a = self.strip_alpha(phi, v_normal, inv_speed);
-            *pd = self.twist_cols.entry(i, xd);
+            *a = self.maps.alpha.entry_with(i, y);
+            *pd = self.maps.phi_dot.entry_with(i, y);
         }
     }
 
@@ -519,73 +521,126 @@ impl Model {
         ma
     }
 
+    /// The speed-independent maps (spec §4.1 kinematics, §4.6 strip rule, §5 mass matrix);
+    /// α's map is left to [`Model::alpha_map`].
+    fn build_maps(&self) -> Maps {
+        let n = self.n();
+        let p = padded_strips(self.strips.len());
+        let mut alpha_parts = AlphaParts {
+            constant: vec![0.0; p],
+            base: vec![0.0; p * 2 * n],
+            per_speed: vec![0.0; p * 2 * n],
+        };
+        let mut phi_dot = vec![0.0; p * 2 * n];
+        for (i, s) in self.strips.iter().enumerate() {
+            alpha_parts.constant[i] = self.root_angle;
+            for k in 0..n {
+                alpha_parts.base[k * p + i] = s.twist[k];
+                alpha_parts.per_speed[(n + k) * p + i] = -s.normal[k];
+                phi_dot[(n + k) * p + i] = s.twist[k];
+            }
+        }
+        let inv = &self.mass_eff_inv;
+        let c = &self.structure.damping;
+        let mut accel = vec![0.0; n * 2 * n];
+        for r in 0..n {
+            for k in 0..n {
+                accel[r * 2 * n + k] = inv[(r, k)];
+                accel[r * 2 * n + n + k] = -(0..n).map(|j| inv[(r, j)] * c[(j, k)]).sum::<f64>();
+            }
+        }
+        Maps {
+            alpha: ColumnMap::default(),
+            phi_dot: ColumnMap::from_dense(vec![0.0; p], &phi_dot),
+            alpha_parts,
+            lift: StripColumns::new(&self.strips, n, |s| &s.lift_load),
+            moment: StripColumns::new(&self.strips, n, |s| &s.moment_load),
+            accel,
+        }
+    }
+
+    /// α = θ0 + T X − N Ẋ/U of every strip (spec §4.1) at the model's speed.
+    fn alpha_map(&self) -> ColumnMap {
+        let parts = &self.maps.alpha_parts;
+        let inv_speed = 1.0 / self.speed;
+        let dense: Vec<f64> = parts
+            .base
+            .iter()
+            .zip(&parts.per_speed)
+            .map(|(b, v)| b + v * inv_speed)
+            .collect();
+        ColumnMap::from_dense(parts.constant.clone(), &dense)
+    }
+
     /// f(y) of A ẏ = f(y) (spec §5). `gates[i]` = false holds strip i's stall off (onset delay,
     /// spec §4.7); `None` means every strip follows the static breakpoint.
     pub fn forces(&self, y: &[f64], gates: Option<&[bool]>, ws: &mut Workspace, f: &mut [f64]) {
+        // f's Ẋ rows are (M − M_a) Ẍ with Ẍ from the right-hand side (one evaluation path).
+        self.rhs(y, gates, ws, f);
+        let n = self.n();
+        ws.force.copy_from_slice(&f[n..2 * n]);
+        let eff = |r: usize, k: usize| self.structure.mass[(r, k)] - self.aero_mass[(r, k)];
+        for r in 0..n {
+            f[n + r] = (0..n).map(|k| eff(r, k) * ws.force[k]).sum();
+        }
+    }
+
+    /// ẏ = A⁻¹ f(y): the explicit form the time integrator uses.
+    pub fn rhs(&self, y: &[f64], gates: Option<&[bool]>, ws: &mut Workspace, dy: &mut [f64]) {
         let n = self.n();
         let ns = self.ns();
         let (x, rest) = y.split_at(n);
         let (xd, aero_states) = rest.split_at(n);
-        let (f_x, f_rest) = f.split_at_mut(n);
-        let (f_xd, f_aero) = f_rest.split_at_mut(n);
-        f_x.copy_from_slice(xd);
-        // Structural part of the Ẋ rows: F_g − C Ẋ − K X − f_nl(X).
+        let (dy_x, dy_rest) = dy.split_at_mut(n);
+        let (dy_xd, dy_aero) = dy_rest.split_at_mut(n);
+        dy_x.copy_from_slice(xd);
+        // The structural force K X + f_nl(X) (spec §3.3); the rest of Ẍ is affine in y.
         self.structure.elastic_force(x, &mut ws.elastic);
-        let st = &self.structure;
-        for (r, q) in ws.force.iter_mut().enumerate() {
-            let row = &self.damping_rows[r * n..(r + 1) * n];
-            *q = st.gravity_force[r] - dot2(row, xd) - ws.elastic[r];
-        }
-        // Kinematics of all strips (spec §4.1), the ONERA equations per strip (§4.5), then the
-        // loads of all strips by the strip rule (§4.6).
-        let p = padded_strips(self.strips.len());
-        let Workspace {
-            force,
-            alpha,
-            phi_dot,
-            v_normal,
-            lift,
-            moment,
-            ..
-        } = ws;
-        let (alpha, phi_dot) = (&mut alpha[..p], &mut phi_dot[..p]);
-        self.padded_angles(x, xd, alpha, phi_dot, v_normal);
-        let k = self.aero.strip_constants(self.tau);
-        let loads = self.load_constants();
+        // α and φ̇ of all strips (spec §4.1), then the ONERA strip equations (§4.5) and the
+        // strips' loads (§4.6).
         let nst = self.strips.len();
-        let (states, dstates) = (&aero_states[..nst * ns], &mut f_aero[..nst * ns]);
-        let (lift, moment) = (&mut lift[..p], &mut moment[..p]);
+        self.maps.alpha.apply(y, &mut ws.alpha);
+        self.maps.phi_dot.apply(y, &mut ws.phi_dot);
+        let k = self.aero.strip_constants(self.tau);
+        let loads = LoadConstants::new(&self.aero, self.q * self.chord, self.tau);
         let mut block = StripBlock {
             k: &k,
             loads: &loads,
             gates,
-            alpha,
-            phi_dot,
-            states,
-            dstates,
-            lift,
-            moment,
+            alpha: &ws.alpha,
+            phi_dot: &ws.phi_dot,
+            states: &aero_states[..nst * ns],
+            dstates: &mut dy_aero[..nst * ns],
+            lift: &mut ws.lift,
+            moment: &mut ws.moment,
         };
-        // Strips in blocks of four (lanes of the same code), then two, then one.
-        let mut i0 = 0;
-        while i0 + 4 <= nst {
-            self.strip_block::<F4>(i0, &mut block);
-            i0 += 4;
-        }
-        if i0 + 2 <= nst {
+        // Strips in pairs (two lanes of the same code), an odd last one alone.
+        let pairs_end = nst - nst % 2;
+        for i0 in (0..pairs_end).step_by(2) {
             self.strip_block::<F2>(i0, &mut block);
-            i0 += 2;
         }
-        if i0 < nst {
-            self.strip_block::<f64>(i0, &mut block);
+        if pairs_end < nst {
+            self.strip_block::<f64>(pairs_end, &mut block);
         }
-        let (lift, moment) = (block.lift, block.moment);
-        self.lift_cols.add_transposed(lift, force);
-        self.moment_cols.add_transposed(moment, force);
-        f_xd.copy_from_slice(force);
+        // F = F_g − K X − f_nl + Q by the strip rule (spec §4.6), then
+        // Ẍ = (M − M_a)⁻¹ (F − C Ẋ) (spec §5).
+        let (force, xd_in) = ws.accel_in.split_at_mut(n);
+        for ((f, g), e) in force
+            .iter_mut()
+            .zip(&self.structure.gravity_force)
+            .zip(&ws.elastic)
+        {
+            *f = g - e;
+        }
+        self.maps.lift.add_transposed(&ws.lift, force);
+        self.maps.moment.add_transposed(&ws.moment, force);
+        xd_in.copy_from_slice(xd);
+        for (r, d) in dy_xd.iter_mut().enumerate() {
+            *d = dot4(&self.maps.accel[r * 2 * n..(r + 1) * 2 * n], &ws.accel_in);
+        }
     }
 
-    /// The ONERA equations (spec §4.5) and the loads (§4.6) of strips i0 .. i0 + L::LANES.
+    /// The ONERA equations (spec §4.5) of strips i0 .. i0 + L::LANES.
     #[inline(always)]
     fn strip_block<L: Lanes>(&self, i0: usize, b: &mut StripBlock<'_>) {
         let ns = self.ns();
@@ -605,8 +660,8 @@ impl Model {
                 0.0
             }
         });
-        let phi_dot = lanes(b.phi_dot);
         let mut dstate = [L::splat(0.0); MAX_STRIP_STATES];
+        let phi_dot = lanes(b.phi_dot);
         let coeffs =
             self.aero
                 .strip_equations(b.k, lanes(b.alpha), phi_dot, stall, &state, &mut dstate);
@@ -620,28 +675,6 @@ impl Model {
         for l in 0..L::LANES {
             b.lift[i0 + l] = lift.lane(l);
             b.moment[i0 + l] = moment.lane(l);
-        }
-    }
-
-    fn load_constants(&self) -> LoadConstants {
-        let qc = self.q * self.chord;
-        LoadConstants {
-            tau_s_lift: self.tau * self.aero.lift.s,
-            tau_s_moment: self.tau * self.aero.moment.s,
-            qc,
-            qc_c: qc * self.chord,
-            qc_eq: qc * self.aero.e_q,
-            qc_es: qc * self.aero.e_s,
-        }
-    }
-
-    /// ẏ = A⁻¹ f(y): the explicit form the time integrator uses.
-    pub fn rhs(&self, y: &[f64], gates: Option<&[bool]>, ws: &mut Workspace, dy: &mut [f64]) {
-        self.forces(y, gates, ws, dy);
-        let n = self.n();
-        // `ws.force` still holds f's Ẋ rows (copied into dy by `forces`).
-        for (r, d) in dy[n..2 * n].iter_mut().enumerate() {
-            *d = dot2(&self.mass_eff_inv_rows[r * n..(r + 1) * n], &ws.force);
         }
     }
 

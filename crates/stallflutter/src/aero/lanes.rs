@@ -120,4 +120,3 @@ macro_rules! lanes_type {
 }
 
 lanes_type!(F2, 2, "Two lanes: strips i and i + 1.");
-lanes_type!(F4, 4, "Four lanes: strips i … i + 3.");

@@ -10,7 +10,7 @@ mod describing;
 mod lanes;
 
 pub use describing::{attached_phasors, onera_lag, stall_harmonics, StallHarmonics, StallResponse};
-pub use lanes::{Lanes, F2, F4};
+pub use lanes::{Lanes, F2};
 
 use crate::case::{AngleReference, Case, DeficitMomentReference, OneraLinear, StallModel};
 

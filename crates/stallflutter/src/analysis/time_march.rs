@@ -274,7 +274,7 @@ pub fn run(
                 .push(flap(model, &probes.mid_psi, &buf[n..2 * n]));
             signals
                 .peak_alpha
-                .push(model.peak_alpha(&buf[..n], &buf[n..2 * n], &mut observer_ws));
+                .push(model.peak_alpha(&buf, &mut observer_ws));
             next_sample += settings.sample_dt;
         }
         let yv = &*step.y;
