@@ -147,8 +147,19 @@ impl Step<'_> {
     /// Writes min(out.len(), dim) components. Outside the step it extrapolates (less accurate).
     pub fn interpolate(&self, t: f64, out: &mut [f64]) {
         let theta = (t - self.t_prev) / self.h;
-        for (i, o) in out.iter_mut().enumerate().take(self.y_new.len()) {
-            *o = self.dense(i, theta);
+        let m = out.len().min(self.y_new.len());
+        // The same formula as `dense`, over slices cut to m (a loop the compiler vectorises).
+        let (y0, y1) = (&self.y_old[..m], &self.y_new[..m]);
+        let (k1, k3, k4) = (&self.k1[..m], &self.k3[..m], &self.k4[..m]);
+        let (k5, k6, k7) = (&self.k5[..m], &self.k6[..m], &self.k7[..m]);
+        for (i, o) in out[..m].iter_mut().enumerate() {
+            *o = dense_formula(
+                self.h,
+                theta,
+                y0[i],
+                y1[i],
+                [k1[i], k3[i], k4[i], k5[i], k6[i], k7[i]],
+            );
         }
     }
 
@@ -159,20 +170,15 @@ impl Step<'_> {
     }
 
     fn dense(&self, i: usize, theta: f64) -> f64 {
-        let h = self.h;
-        let th1 = 1.0 - theta;
-        let y0 = self.y_old[i];
-        let ydiff = self.y_new[i] - y0;
-        let bspl = h * self.k1[i] - ydiff;
-        let r4 = ydiff - h * self.k7[i] - bspl;
-        let r5 = h
-            * (D[0] * self.k1[i]
-                + D[2] * self.k3[i]
-                + D[3] * self.k4[i]
-                + D[4] * self.k5[i]
-                + D[5] * self.k6[i]
-                + D[6] * self.k7[i]);
-        y0 + theta * (ydiff + th1 * (bspl + theta * (r4 + th1 * r5)))
+        dense_formula(
+            self.h,
+            theta,
+            self.y_old[i],
+            self.y_new[i],
+            [
+                self.k1[i], self.k3[i], self.k4[i], self.k5[i], self.k6[i], self.k7[i],
+            ],
+        )
     }
 
     /// Step size t − t_prev [s].
@@ -213,6 +219,19 @@ impl Step<'_> {
     pub fn error_norm(&self) -> Option<f64> {
         self.err_norm
     }
+}
+
+/// Hairer's continuous extension (DOPRI5 `CONTD5`) of one component at θ = (t − t_prev)/h,
+/// from y at both ends and k = [k₁, k₃, k₄, k₅, k₆, k₇] of the step.
+#[inline(always)]
+fn dense_formula(h: f64, theta: f64, y0: f64, y1: f64, k: [f64; 6]) -> f64 {
+    let [k1, k3, k4, k5, k6, k7] = k;
+    let th1 = 1.0 - theta;
+    let ydiff = y1 - y0;
+    let bspl = h * k1 - ydiff;
+    let r4 = ydiff - h * k7 - bspl;
+    let r5 = h * (D[0] * k1 + D[2] * k3 + D[3] * k4 + D[4] * k5 + D[5] * k6 + D[6] * k7);
+    y0 + theta * (ydiff + th1 * (bspl + theta * (r4 + th1 * r5)))
 }
 
 /// What happened after the observer saw a step.
@@ -328,7 +347,10 @@ impl Dopri5 {
                 // PI step-size proposal (HNW II, §IV.2 / DOPRI5): the I-part err^(−1/5+0.75β)
                 // and the P-part err_prev^β damp the oscillation of plain I-control when
                 // the step is limited by stability on the fast structural modes.
-                let fac11 = err.powf(EXPO1);
+                // err^EXPO1 and max(err, FACOLD_MIN)^BETA from one logarithm (two powers
+                // cost a few per cent of a step here).
+                let ln_err = err.ln();
+                let fac11 = (EXPO1 * ln_err).exp();
                 let fac = (fac11 / facold_beta / SAFE).clamp(FACC2, FACC1);
                 let mut h_new = (h_step / fac).min(settings.h_max);
                 if rejected_last {
@@ -342,7 +364,7 @@ impl Dopri5 {
                     // trials +3 %).
                     h_new = h_new.min(KINK_GROWTH * h_step);
                 }
-                facold_beta = err.max(FACOLD_MIN).powf(BETA);
+                facold_beta = (BETA * ln_err.max(FACOLD_MIN.ln())).exp();
                 rejected_last = false;
                 nonfinite_last = false;
                 prev_trial = None;
@@ -690,10 +712,12 @@ impl Dopri5 {
             };
             observer(&mut step)
         };
+        // Bitwise (a NaN written back counts as a change); no early exit, so it vectorises.
         let modified = y
             .iter()
             .zip(&self.y_new)
-            .any(|(a, b)| a.to_bits() != b.to_bits());
+            .fold(0u64, |acc, (a, b)| acc | (a.to_bits() ^ b.to_bits()))
+            != 0;
         let after = match control {
             Control::Stop => After::Stop,
             Control::StateChanged => After::Changed,

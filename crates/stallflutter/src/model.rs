@@ -95,9 +95,8 @@ impl ColumnMap {
         let m = self.constant.len();
         let out = &mut out[..m];
         out.copy_from_slice(&self.constant);
-        for (c, &j) in self.inputs.iter().enumerate() {
+        for (&j, col) in self.inputs.iter().zip(self.columns.chunks_exact(m.max(1))) {
             let v = y[j];
-            let col = &self.columns[c * m..(c + 1) * m];
             for (o, a) in out.chunks_exact_mut(2).zip(col.chunks_exact(2)) {
                 o[0] += a[0] * v;
                 o[1] += a[1] * v;
