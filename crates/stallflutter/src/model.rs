@@ -5,7 +5,8 @@
 //! re-derives the physics. The strip kinematics are those of spec §4.1, the loads §4.6; the
 //! per-strip ONERA equations come from [`crate::aero`], the structure from [`crate::structure`].
 
-use crate::aero::{AeroParams, StripJacobian, JAC_COLS};
+use crate::aero::{AeroParams, LaneCoeffs, Lanes, StripConstants, StripJacobian, F2, JAC_COLS};
+use crate::aero::{MAX_STRIP_STATES, P_M, X_M};
 use crate::case::{Case, StallModel};
 use crate::nl::floquet::SparseRows;
 use crate::structure::{Structure, StructureError};
@@ -34,6 +35,199 @@ pub struct Strip {
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// a · b over min(len) entries with four partial sums (entry i into sum i mod 4): a plain
+/// running sum is one chain of dependent adds; these overlap and fill SSE2 registers.
+/// Rounds differently from `dot`.
+#[inline]
+fn dot4(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut acc = [0.0f64; 4];
+    for (x, y) in ca.zip(cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    for (j, (x, y)) in ra.iter().zip(rb).enumerate() {
+        acc[j] += x * y;
+    }
+    (acc[0] + acc[2]) + (acc[1] + acc[3])
+}
+
+/// The strip count rounded up to even: per-strip scratch and map outputs are padded so that
+/// their loops go in pairs (SSE2 registers) with no remainder.
+fn padded_strips(strips: usize) -> usize {
+    strips + strips % 2
+}
+
+/// An affine map y ↦ c + A y stored by input (column-major: the outputs of one input are
+/// contiguous), keeping the inputs whose column is not zero. The output count is even.
+#[derive(Debug, Clone, Default)]
+struct ColumnMap {
+    constant: Vec<f64>,
+    inputs: Vec<usize>,
+    columns: Vec<f64>,
+}
+
+impl ColumnMap {
+    /// From a dense column-major matrix (`outputs` × `inputs`) and the constant.
+    fn from_dense(constant: Vec<f64>, dense: &[f64]) -> ColumnMap {
+        let m = constant.len();
+        let mut map = ColumnMap {
+            constant,
+            ..ColumnMap::default()
+        };
+        for (j, col) in dense.chunks_exact(m.max(1)).enumerate() {
+            if col.iter().any(|v| *v != 0.0) {
+                map.inputs.push(j);
+                map.columns.extend_from_slice(col);
+            }
+        }
+        map
+    }
+
+    /// out = c + A y (all outputs), summed in the order of the inputs.
+    fn apply(&self, y: &[f64], out: &mut [f64]) {
+        let m = self.constant.len();
+        let out = &mut out[..m];
+        out.copy_from_slice(&self.constant);
+        for (&j, col) in self.inputs.iter().zip(self.columns.chunks_exact(m.max(1))) {
+            let v = y[j];
+            for (o, a) in out.chunks_exact_mut(2).zip(col.chunks_exact(2)) {
+                o[0] += a[0] * v;
+                o[1] += a[1] * v;
+            }
+        }
+    }
+
+    /// Output i of [`ColumnMap::apply`] alone, rounded exactly as there; `y(j)` is input j.
+    fn entry_with(&self, i: usize, y: impl Fn(usize) -> f64) -> f64 {
+        let m = self.constant.len();
+        let mut s = self.constant[i];
+        for (c, &j) in self.inputs.iter().enumerate() {
+            s += self.columns[c * m + i] * y(j);
+        }
+        s
+    }
+}
+
+/// One kind of unit strip load (lift or moment, the `Strip` fields `lift_load` and
+/// `moment_load`) stored by coordinate, keeping the coordinates where some strip's entry is
+/// not zero (V and W for the lift, Φ for the moment): `values[c · padded + i]` is strip i's
+/// entry at coordinate `coords[c]`, zero for the padding strips.
+#[derive(Debug, Clone, Default)]
+struct StripColumns {
+    coords: Vec<usize>,
+    values: Vec<f64>,
+    padded: usize,
+}
+
+impl StripColumns {
+    fn new(strips: &[Strip], n: usize, row: impl Fn(&Strip) -> &[f64]) -> StripColumns {
+        let padded = padded_strips(strips.len());
+        let mut out = StripColumns {
+            padded,
+            ..StripColumns::default()
+        };
+        for k in 0..n {
+            if strips.iter().any(|s| row(s)[k] != 0.0) {
+                out.coords.push(k);
+                out.values.extend(strips.iter().map(|s| row(s)[k]));
+                out.values.resize(out.coords.len() * padded, 0.0);
+            }
+        }
+        out
+    }
+
+    /// out_k += Σ_i A_ik w_i over the (padded) strips: the strip rule of spec §4.6.
+    fn add_transposed(&self, w: &[f64], out: &mut [f64]) {
+        let p = self.padded;
+        let w = &w[..p];
+        for (c, &k) in self.coords.iter().enumerate() {
+            out[k] += dot4(&self.values[c * p..(c + 1) * p], w);
+        }
+    }
+}
+
+/// The kinematics of every strip before the 1/U scaling (spec §4.1): α = θ0 + T X − N Ẋ/U,
+/// dense column-major over [X, Ẋ] (P × 2n, P = padded strips): `base` holds T and
+/// `per_speed` the −N that 1/U multiplies.
+#[derive(Debug, Clone, Default)]
+struct AlphaParts {
+    constant: Vec<f64>,
+    base: Vec<f64>,
+    per_speed: Vec<f64>,
+}
+
+/// The right-hand side's maps and matrices.
+#[derive(Debug, Clone, Default)]
+struct Maps {
+    /// α of the padded strips from y at the model's speed (rebuilt by `set_speed`).
+    alpha: ColumnMap,
+    /// φ̇ = T Ẋ of the padded strips from y.
+    phi_dot: ColumnMap,
+    alpha_parts: AlphaParts,
+    lift: StripColumns,
+    moment: StripColumns,
+    /// Rows of [(M − M_a)⁻¹, −(M − M_a)⁻¹ C] (n × 2n, row-major): Ẍ = this · [F, Ẋ] with
+    /// F = F_g − K X − f_nl + Q the forces other than damping.
+    accel: Vec<f64>,
+}
+
+/// Products of constants in the strip loads.
+#[derive(Debug, Clone, Copy)]
+struct LoadConstants {
+    tau_s_lift: f64,
+    tau_s_moment: f64,
+    qc: f64,
+    qc_c: f64,
+    qc_eq: f64,
+    qc_es: f64,
+}
+
+impl LoadConstants {
+    /// At s = q c and τ_r = `tau`.
+    fn new(aero: &AeroParams, qc: f64, tau: f64) -> LoadConstants {
+        LoadConstants {
+            tau_s_lift: tau * aero.lift.s,
+            tau_s_moment: tau * aero.moment.s,
+            qc,
+            qc_c: qc * aero.chord,
+            qc_eq: qc * aero.e_q,
+            qc_es: qc * aero.e_s,
+        }
+    }
+
+    /// Lift and moment about the EA per unit span from the non-acceleration coefficient
+    /// parts (spec §4.6): C_L,rest = τ s_L φ̇ + C_Lγ + C_L2, likewise C_M, and
+    /// M_ea = q c (c C_M + e_q C_L1 + e_s C_L2).
+    #[inline(always)]
+    fn strip<L: Lanes>(&self, phi_dot: L, c: &LaneCoeffs<L>) -> (L, L) {
+        let cl1 = L::splat(self.tau_s_lift) * phi_dot + c.cl_gamma;
+        let cm = L::splat(self.tau_s_moment) * phi_dot + c.cm_gamma + c.cm2;
+        let lift = L::splat(self.qc) * (cl1 + c.cl2);
+        let moment =
+            L::splat(self.qc_c) * cm + L::splat(self.qc_eq) * cl1 + L::splat(self.qc_es) * c.cl2;
+        (lift, moment)
+    }
+}
+
+/// What the loop over strips in the right-hand side reads and writes.
+struct StripBlock<'a> {
+    k: &'a StripConstants,
+    loads: &'a LoadConstants,
+    gates: Option<&'a [bool]>,
+    alpha: &'a [f64],
+    phi_dot: &'a [f64],
+    states: &'a [f64],
+    dstates: &'a mut [f64],
+    lift: &'a mut [f64],
+    moment: &'a mut [f64],
 }
 
 /// Kinematics of one strip (spec §4.1).
@@ -73,10 +267,8 @@ pub struct Model {
     pub aero_mass: Mat<f64>,
     /// (M − M_a)⁻¹.
     mass_eff_inv: Mat<f64>,
-    /// Row-major copies of C and (M − M_a)⁻¹ for the right-hand side's matrix–vector products
-    /// (plain slices vectorise; indexed `Mat` access is bounds-checked).
-    damping_rows: Vec<f64>,
-    mass_eff_inv_rows: Vec<f64>,
+    /// The right-hand side's maps (kinematics, strip rule, (M − M_a)⁻¹).
+    maps: Maps,
     /// Dynamic pressure q = ½ρU².
     pub q: f64,
     /// τ_r = b/U.
@@ -90,6 +282,13 @@ pub struct Workspace {
     force: Vec<f64>,
     elastic: Vec<f64>,
     jac: StripJacobian,
+    /// Per padded strip: α, φ̇, lift and moment per unit span.
+    alpha: Vec<f64>,
+    phi_dot: Vec<f64>,
+    lift: Vec<f64>,
+    moment: Vec<f64>,
+    /// [F, Ẋ] for the acceleration rows.
+    accel_in: Vec<f64>,
 }
 
 /// Scratch space for [`Model::explicit_jacobian_rows`].
@@ -170,8 +369,7 @@ impl Model {
             strips,
             aero_mass: Mat::zeros(structure.n(), structure.n()),
             mass_eff_inv: Mat::zeros(structure.n(), structure.n()),
-            damping_rows: Vec::new(),
-            mass_eff_inv_rows: Vec::new(),
+            maps: Maps::default(),
             q: 0.5 * rho * speed * speed,
             tau: b / speed,
             chord,
@@ -183,18 +381,14 @@ impl Model {
         if (0..inv.nrows()).any(|i| (0..inv.ncols()).any(|j| !inv[(i, j)].is_finite())) {
             return Err(ModelError::SingularMass(speed));
         }
-        let rows = |a: &Mat<f64>| {
-            (0..a.nrows())
-                .flat_map(|r| (0..a.ncols()).map(move |c| a[(r, c)]))
-                .collect::<Vec<f64>>()
-        };
-        m.damping_rows = rows(&m.structure.damping);
-        m.mass_eff_inv_rows = rows(&inv);
         m.mass_eff_inv = inv;
+        m.maps = m.build_maps();
+        m.maps.alpha = m.alpha_map();
         Ok(m)
     }
 
-    /// Change the airspeed in place: only q and τ depend on U (M_a does not, spec §4.5).
+    /// Change the airspeed in place: q and τ depend on U (M_a does not, spec §4.5), and so
+    /// does α's map (its V_n/U part).
     pub fn set_speed(&mut self, speed: f64) -> Result<(), ModelError> {
         if !(speed > 0.0 && speed.is_finite()) {
             return Err(ModelError::Speed(speed));
@@ -203,6 +397,7 @@ impl Model {
         self.speed = speed;
         self.q = 0.5 * rho * speed * speed;
         self.tau = 0.5 * self.chord / speed;
+        self.maps.alpha = self.alpha_map();
         Ok(())
     }
 
@@ -234,10 +429,16 @@ impl Model {
     }
 
     pub fn workspace(&self) -> Workspace {
+        let p = padded_strips(self.strips.len());
         Workspace {
             force: vec![0.0; self.n()],
             elastic: vec![0.0; self.n()],
             jac: StripJacobian::default(),
+            alpha: vec![0.0; p],
+            phi_dot: vec![0.0; p],
+            lift: vec![0.0; p],
+            moment: vec![0.0; p],
+            accel_in: vec![0.0; 2 * self.n()],
         }
     }
 
@@ -255,17 +456,37 @@ impl Model {
         dot(&s.twist, x)
     }
 
-    /// Kinematics of strip `i` from X and Ẋ (spec §4.1).
+    /// Kinematics of strip `i` from X and Ẋ (spec §4.1); α and φ̇ rounded exactly as in the
+    /// right-hand side.
     pub fn kinematics(&self, i: usize, x: &[f64], xd: &[f64]) -> StripKinematics {
         let s = &self.strips[i];
-        let phi = dot(&s.twist, x);
-        let phi_dot = dot(&s.twist, xd);
-        let v_normal = dot(&s.normal, xd);
+        let n = self.n();
+        let y = |j: usize| if j < n { x[j] } else { xd[j - n] };
         StripKinematics {
-            phi,
-            phi_dot,
-            v_normal,
-            alpha: self.root_angle + phi - v_normal / self.speed,
+            phi: dot(&s.twist, x),
+            phi_dot: self.maps.phi_dot.entry_with(i, y),
+            v_normal: dot(&s.normal, xd),
+            alpha: self.maps.alpha.entry_with(i, y),
+        }
+    }
+
+    /// Largest |α| over the strips at y = [X, Ẋ, …] (only X and Ẋ are read; spec §4.1, the
+    /// sampled peak angle of §6.5).
+    pub fn peak_alpha(&self, y: &[f64], ws: &mut Workspace) -> f64 {
+        self.maps.alpha.apply(y, &mut ws.alpha);
+        ws.alpha[..self.strips.len()]
+            .iter()
+            .fold(0.0, |m, a| m.max(a.abs()))
+    }
+
+    /// α and φ̇ of every strip from X and Ẋ (spec §4.1), as [`Model::kinematics`] gives them;
+    /// `alpha` and `phi_dot` hold one entry per strip.
+    pub fn strip_angles(&self, x: &[f64], xd: &[f64], alpha: &mut [f64], phi_dot: &mut [f64]) {
+        let n = self.n();
+        let y = |j: usize| if j < n { x[j] } else { xd[j - n] };
+        for (i, (a, pd)) in alpha.iter_mut().zip(phi_dot.iter_mut()).enumerate() {
+            *a = self.maps.alpha.entry_with(i, y);
+            *pd = self.maps.phi_dot.entry_with(i, y);
         }
     }
 
@@ -313,58 +534,160 @@ impl Model {
         ma
     }
 
-    /// Lift and moment about the EA per unit span from the non-acceleration coefficient
-    /// parts (spec §4.6): C_L,rest = τ s_L φ̇ + C_Lγ + C_L2, likewise C_M, and
-    /// M_ea = q c (c C_M + e_q C_L1 + e_s C_L2).
-    fn strip_loads(&self, phi_dot: f64, c: &crate::aero::StripCoeffs) -> (f64, f64) {
-        let cl1 = self.tau * self.aero.lift.s * phi_dot + c.cl_gamma;
-        let cm = self.tau * self.aero.moment.s * phi_dot + c.cm_gamma + c.cm2;
-        let lift = self.q * self.chord * (cl1 + c.cl2);
-        let moment =
-            self.q * self.chord * (self.chord * cm + self.aero.e_q * cl1 + self.aero.e_s * c.cl2);
-        (lift, moment)
+    /// The speed-independent maps (spec §4.1 kinematics, §4.6 strip rule, §5 mass matrix);
+    /// α's map is left to [`Model::alpha_map`].
+    fn build_maps(&self) -> Maps {
+        let n = self.n();
+        let p = padded_strips(self.strips.len());
+        let mut alpha_parts = AlphaParts {
+            constant: vec![0.0; p],
+            base: vec![0.0; p * 2 * n],
+            per_speed: vec![0.0; p * 2 * n],
+        };
+        let mut phi_dot = vec![0.0; p * 2 * n];
+        for (i, s) in self.strips.iter().enumerate() {
+            alpha_parts.constant[i] = self.root_angle;
+            for k in 0..n {
+                alpha_parts.base[k * p + i] = s.twist[k];
+                alpha_parts.per_speed[(n + k) * p + i] = -s.normal[k];
+                phi_dot[(n + k) * p + i] = s.twist[k];
+            }
+        }
+        let inv = &self.mass_eff_inv;
+        let c = &self.structure.damping;
+        let mut accel = vec![0.0; n * 2 * n];
+        for r in 0..n {
+            for k in 0..n {
+                accel[r * 2 * n + k] = inv[(r, k)];
+                accel[r * 2 * n + n + k] = -(0..n).map(|j| inv[(r, j)] * c[(j, k)]).sum::<f64>();
+            }
+        }
+        Maps {
+            alpha: ColumnMap::default(),
+            phi_dot: ColumnMap::from_dense(vec![0.0; p], &phi_dot),
+            alpha_parts,
+            lift: StripColumns::new(&self.strips, n, |s| &s.lift_load),
+            moment: StripColumns::new(&self.strips, n, |s| &s.moment_load),
+            accel,
+        }
+    }
+
+    /// α = θ0 + T X − N Ẋ/U of every strip (spec §4.1) at the model's speed.
+    fn alpha_map(&self) -> ColumnMap {
+        let parts = &self.maps.alpha_parts;
+        let inv_speed = 1.0 / self.speed;
+        let dense: Vec<f64> = parts
+            .base
+            .iter()
+            .zip(&parts.per_speed)
+            .map(|(b, v)| b + v * inv_speed)
+            .collect();
+        ColumnMap::from_dense(parts.constant.clone(), &dense)
     }
 
     /// f(y) of A ẏ = f(y) (spec §5). `gates[i]` = false holds strip i's stall off (onset delay,
     /// spec §4.7); `None` means every strip follows the static breakpoint.
     pub fn forces(&self, y: &[f64], gates: Option<&[bool]>, ws: &mut Workspace, f: &mut [f64]) {
+        // f's Ẋ rows are (M − M_a) Ẍ with Ẍ from the right-hand side (one evaluation path).
+        self.rhs(y, gates, ws, f);
         let n = self.n();
-        let ns = self.ns();
-        let (x, rest) = y.split_at(n);
-        let (xd, aero_states) = rest.split_at(n);
-        f[..n].copy_from_slice(xd);
-        // Structural part of the Ẋ rows: F_g − C Ẋ − K X − f_nl(X).
-        self.structure.elastic_force(x, &mut ws.elastic);
-        let st = &self.structure;
-        for (r, row) in self.damping_rows.chunks_exact(n).enumerate() {
-            let cx: f64 = row.iter().zip(xd).map(|(a, b)| a * b).sum();
-            ws.force[r] = st.gravity_force[r] - cx - ws.elastic[r];
+        ws.force.copy_from_slice(&f[n..2 * n]);
+        let eff = |r: usize, k: usize| self.structure.mass[(r, k)] - self.aero_mass[(r, k)];
+        for r in 0..n {
+            f[n + r] = (0..n).map(|k| eff(r, k) * ws.force[k]).sum();
         }
-        for (i, s) in self.strips.iter().enumerate() {
-            let k = self.kinematics(i, x, xd);
-            let gate = gates.is_none_or(|g| g[i]);
-            let off = i * ns;
-            let coeffs = self.aero.strip_rhs(
-                self.tau,
-                k.alpha,
-                k.phi_dot,
-                gate,
-                &aero_states[off..off + ns],
-                &mut f[2 * n + off..2 * n + off + ns],
-            );
-            let (lift, moment) = self.strip_loads(k.phi_dot, &coeffs);
-            self.scatter_load(s, lift, moment, &mut ws.force);
-        }
-        f[n..2 * n].copy_from_slice(&ws.force);
     }
 
     /// ẏ = A⁻¹ f(y): the explicit form the time integrator uses.
     pub fn rhs(&self, y: &[f64], gates: Option<&[bool]>, ws: &mut Workspace, dy: &mut [f64]) {
-        self.forces(y, gates, ws, dy);
         let n = self.n();
-        ws.force.copy_from_slice(&dy[n..2 * n]);
-        for (r, row) in self.mass_eff_inv_rows.chunks_exact(n).enumerate() {
-            dy[n + r] = row.iter().zip(&ws.force).map(|(a, b)| a * b).sum();
+        let ns = self.ns();
+        let (x, rest) = y.split_at(n);
+        let (xd, aero_states) = rest.split_at(n);
+        let (dy_x, dy_rest) = dy.split_at_mut(n);
+        let (dy_xd, dy_aero) = dy_rest.split_at_mut(n);
+        dy_x.copy_from_slice(xd);
+        // The structural force K X + f_nl(X) (spec §3.3); the rest of Ẍ is affine in y.
+        self.structure.elastic_force(x, &mut ws.elastic);
+        // α and φ̇ of all strips (spec §4.1), then the ONERA strip equations (§4.5) and the
+        // strips' loads (§4.6).
+        let nst = self.strips.len();
+        self.maps.alpha.apply(y, &mut ws.alpha);
+        self.maps.phi_dot.apply(y, &mut ws.phi_dot);
+        let k = self.aero.strip_constants(self.tau);
+        let loads = LoadConstants::new(&self.aero, self.q * self.chord, self.tau);
+        let mut block = StripBlock {
+            k: &k,
+            loads: &loads,
+            gates,
+            alpha: &ws.alpha,
+            phi_dot: &ws.phi_dot,
+            states: &aero_states[..nst * ns],
+            dstates: &mut dy_aero[..nst * ns],
+            lift: &mut ws.lift,
+            moment: &mut ws.moment,
+        };
+        // Strips in pairs (two lanes of the same code), an odd last one alone.
+        let pairs_end = nst - nst % 2;
+        for i0 in (0..pairs_end).step_by(2) {
+            self.strip_block::<F2>(i0, &mut block);
+        }
+        if pairs_end < nst {
+            self.strip_block::<f64>(pairs_end, &mut block);
+        }
+        // F = F_g − K X − f_nl + Q by the strip rule (spec §4.6), then
+        // Ẍ = (M − M_a)⁻¹ (F − C Ẋ) (spec §5).
+        let (force, xd_in) = ws.accel_in.split_at_mut(n);
+        for ((f, g), e) in force
+            .iter_mut()
+            .zip(&self.structure.gravity_force)
+            .zip(&ws.elastic)
+        {
+            *f = g - e;
+        }
+        self.maps.lift.add_transposed(&ws.lift, force);
+        self.maps.moment.add_transposed(&ws.moment, force);
+        xd_in.copy_from_slice(xd);
+        for (r, d) in dy_xd.iter_mut().enumerate() {
+            *d = dot4(&self.maps.accel[r * 2 * n..(r + 1) * 2 * n], &ws.accel_in);
+        }
+    }
+
+    /// The ONERA equations (spec §4.5) of strips i0 .. i0 + L::LANES.
+    #[inline(always)]
+    fn strip_block<L: Lanes>(&self, i0: usize, b: &mut StripBlock<'_>) {
+        let ns = self.ns();
+        let lanes = |v: &[f64]| L::from_fn(|l| v[i0 + l]);
+        let state_lanes = |m: usize| L::from_fn(|l| b.states[(i0 + l) * ns + m]);
+        let mut state = [L::splat(0.0); MAX_STRIP_STATES];
+        for (m, s) in state.iter_mut().enumerate().take(P_M + 1) {
+            *s = state_lanes(m);
+        }
+        if ns > X_M {
+            state[X_M] = state_lanes(X_M);
+        }
+        let stall = L::from_fn(|l| {
+            if b.gates.is_none_or(|g| g[i0 + l]) {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        let mut dstate = [L::splat(0.0); MAX_STRIP_STATES];
+        let phi_dot = lanes(b.phi_dot);
+        let coeffs =
+            self.aero
+                .strip_equations(b.k, lanes(b.alpha), phi_dot, stall, &state, &mut dstate);
+        for l in 0..L::LANES {
+            let d = &mut b.dstates[(i0 + l) * ns..(i0 + l + 1) * ns];
+            for (dm, v) in d.iter_mut().zip(&dstate) {
+                *dm = v.lane(l);
+            }
+        }
+        let (lift, moment) = b.loads.strip(phi_dot, &coeffs);
+        for l in 0..L::LANES {
+            b.lift[i0 + l] = lift.lane(l);
+            b.moment[i0 + l] = moment.lane(l);
         }
     }
 
@@ -560,7 +883,7 @@ impl Model {
             row.fill(0.0);
             for c in 0..n {
                 row[c] = -kt[(r, c)];
-                row[n + c] = -self.damping_rows[r * n + c];
+                row[n + c] = -self.structure.damping[(r, c)];
             }
         }
         let qc = self.q * self.chord;
@@ -619,9 +942,10 @@ impl Model {
         }
 
         // Rows of Ẋ: (M − M_a)⁻¹ ∂f/∂y (spec §4.5).
-        for inv_row in self.mass_eff_inv_rows.chunks_exact(n) {
+        for r in 0..n {
             accel.fill(0.0);
-            for (a, row) in inv_row.iter().zip(fr.chunks_exact(dim)) {
+            for (k, row) in fr.chunks_exact(dim).enumerate() {
+                let a = self.mass_eff_inv[(r, k)];
                 for (o, v) in accel.iter_mut().zip(row) {
                     *o += a * v;
                 }
