@@ -1,7 +1,7 @@
 //! Benchmarks of the aeroelastic model's hot paths (issue 3/4): one f(y), one ∂f/∂y, the full
 //! flutter sweep, and time marching in LCO (simulated seconds per wall-clock second).
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use stallflutter::analysis::flutter::{self, FlutterSettings};
 use stallflutter::analysis::statics::{self, StaticSettings};
 use stallflutter::analysis::time_march::{self, MarchSettings};
@@ -49,7 +49,14 @@ fn benches(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("time marching");
     g.sample_size(20);
-    g.bench_function("1 s simulated in LCO at 35 m/s (rtol 1e-6)", |b| {
+    // One element per simulated second: criterion's throughput is then simulated seconds per
+    // wall-clock second (issue 4's figure).
+    g.throughput(Throughput::Elements(settings.sample as u64));
+    let label = format!(
+        "{} s simulated in LCO at 35 m/s (default rtol {:e})",
+        settings.sample, settings.rtol
+    );
+    g.bench_function(label, |b| {
         b.iter(|| time_march::run(&model, black_box(&y), &settings, |_| {}).unwrap())
     });
     g.finish();

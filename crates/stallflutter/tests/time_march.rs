@@ -245,3 +245,129 @@ fn resumed_sweep_equals_uninterrupted_sweep() {
     let err = sweep::run(&c, &other, Some(dir.path()), true, &|_| {}).unwrap_err();
     assert!(err.to_string().contains("differ"), "{err}");
 }
+
+/// The right-hand side the integrator calls (kinematics and Ẍ as precomputed affine maps,
+/// strips evaluated two at a time) equals the strip-by-strip evaluation written out from the
+/// spec: α = θ0 + t·X − n·Ẋ/U and φ̇ = t·Ẋ per strip (§4.1), the ONERA equations of one strip
+/// (`strip_rhs`, §4.5), L = q c (C_L1 + C_L2) and M_ea = q c (c C_M + e_q C_L1 + e_s C_L2)
+/// (§4.6) scattered by the strip rule, and Ẍ = (M − M_a)⁻¹ (F_g − C Ẋ − K X − f_nl + Q)
+/// (§5). To round-off (1e-12 of each block's largest entry), at a state with strips on
+/// both sides of both stall breakpoints, with some strips' stall gated off, for an odd strip
+/// count (the lone last strip) and with a moment lag state (six states per strip).
+#[test]
+fn right_hand_side_equals_the_strip_by_strip_evaluation() {
+    for sets in [
+        vec![],
+        vec!["aero.strips=9"],
+        vec![
+            "aero.strips=7",
+            "aero.moment.a0=0.3",
+            "aero.moment.lambda=0.2",
+            "aero.moment.alpha=0.7",
+            "aero.stall.moment_slope=0.6",
+            "aero.stall.deficit_moment_reference=quarter-chord",
+        ],
+    ] {
+        let c = set(&sets);
+        let m = Model::new(&c, 35.0).unwrap();
+        let (n, ns, nst) = (m.n(), m.ns(), m.strips.len());
+        // A state with α = +0.4 rad at mid-span and −0.4 rad at the tip (twist and heave
+        // velocity chosen for that; small arbitrary values elsewhere), so that α crosses
+        // both breakpoints (±0.157 rad) along the span.
+        let mut y: Vec<f64> = (0..m.dim())
+            .map(|i| 0.01 * ((i as f64 * 0.7).sin() + 0.3))
+            .collect();
+        let (pi, wi) = (m.structure.phi_index(0), n + m.structure.w_index(0));
+        let alpha_at = |y: &[f64], i: usize| m.kinematics(i, &y[..n], &y[n..2 * n]).alpha;
+        let (mid, tip) = (nst / 2, nst - 1);
+        let (a0, dphi, dw) = {
+            let mut z = y.clone();
+            z[pi] = 0.0;
+            z[wi] = 0.0;
+            let base = [alpha_at(&z, mid), alpha_at(&z, tip)];
+            z[pi] = 1.0;
+            let dphi = [alpha_at(&z, mid) - base[0], alpha_at(&z, tip) - base[1]];
+            z[pi] = 0.0;
+            z[wi] = 1.0;
+            let dw = [alpha_at(&z, mid) - base[0], alpha_at(&z, tip) - base[1]];
+            (base, dphi, dw)
+        };
+        // Solve a0 + φ·dφ + ẇ·dw = (+0.4, −0.4) at (mid, tip).
+        let (r0, r1) = (0.4 - a0[0], -0.4 - a0[1]);
+        let det = dphi[0] * dw[1] - dphi[1] * dw[0];
+        y[pi] = (r0 * dw[1] - r1 * dw[0]) / det;
+        y[wi] = (dphi[0] * r1 - dphi[1] * r0) / det;
+        let gates: Vec<bool> = (0..nst).map(|i| i % 3 != 1).collect();
+        let (x, xd) = (&y[..n], &y[n..2 * n]);
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+        let alphas: Vec<f64> = m
+            .strips
+            .iter()
+            .map(|s| m.root_angle + dot(&s.twist, x) - dot(&s.normal, xd) / m.speed)
+            .collect();
+        let st = m.aero.alpha_st;
+        assert!(
+            alphas.iter().any(|a| *a > st) && alphas.iter().any(|a| *a < -st),
+            "{alphas:?}"
+        );
+        assert!(alphas.iter().any(|a| a.abs() < st));
+        for g in [None, Some(&gates[..])] {
+            let mut ws = m.workspace();
+            let mut dy = vec![0.0; m.dim()];
+            m.rhs(&y, g, &mut ws, &mut dy);
+            // The reference, strip by strip.
+            let mut expected = vec![0.0; m.dim()];
+            expected[..n].copy_from_slice(xd);
+            let mut q = vec![0.0; n];
+            let (qc, tau, a) = (m.q * c.wing.chord, m.tau, &m.aero);
+            for (i, s) in m.strips.iter().enumerate() {
+                let phi_dot = dot(&s.twist, xd);
+                let off = m.strip_offset(i);
+                let gate = g.is_none_or(|g| g[i]);
+                let k = a.strip_rhs(
+                    tau,
+                    alphas[i],
+                    phi_dot,
+                    gate,
+                    &y[off..off + ns],
+                    &mut expected[off..off + ns],
+                );
+                let cl1 = tau * a.lift.s * phi_dot + k.cl_gamma;
+                let cm = tau * a.moment.s * phi_dot + k.cm_gamma + k.cm2;
+                let lift = qc * (cl1 + k.cl2);
+                let moment = qc * (a.chord * cm + a.e_q * cl1 + a.e_s * k.cl2);
+                m.scatter_load(s, lift, moment, &mut q);
+            }
+            let mut f_el = vec![0.0; n];
+            m.structure.elastic_force(x, &mut f_el);
+            let f: Vec<f64> = (0..n)
+                .map(|r| {
+                    let damping: f64 = (0..n).map(|k| m.structure.damping[(r, k)] * xd[k]).sum();
+                    m.structure.gravity_force[r] - damping - f_el[r] + q[r]
+                })
+                .collect();
+            let inv = m.mass_eff_inv();
+            for r in 0..n {
+                expected[n + r] = (0..n).map(|k| inv[(r, k)] * f[k]).sum();
+            }
+            for (name, range) in [
+                ("Ẋ", 0..n),
+                ("Ẍ", n..2 * n),
+                ("strip states", 2 * n..m.dim()),
+            ] {
+                let scale = expected[range.clone()]
+                    .iter()
+                    .fold(0.0f64, |s, v| s.max(v.abs()));
+                let err = range
+                    .clone()
+                    .map(|i| (dy[i] - expected[i]).abs())
+                    .fold(0.0f64, f64::max);
+                assert!(
+                    err <= 1e-12 * scale,
+                    "{sets:?}, gates {}: {name} differs by {err:e} (scale {scale:e})",
+                    g.is_some()
+                );
+            }
+        }
+    }
+}
