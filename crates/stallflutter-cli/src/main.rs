@@ -116,7 +116,7 @@ struct MarchArgs {
     #[arg(long, default_value_t = 50.0)]
     sample: f64,
     /// Relative tolerance of the integrator.
-    #[arg(long, default_value_t = 1e-5)]
+    #[arg(long, default_value_t = time_march::MarchSettings::default().rtol)]
     rtol: f64,
     /// Multiplies the per-block absolute tolerances.
     #[arg(long, default_value_t = 1.0)]

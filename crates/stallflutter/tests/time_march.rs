@@ -186,14 +186,16 @@ fn without_stall_there_is_no_bounded_lco_above_flutter() {
 
 /// The LCO amplitude converges as the tolerance tightens: against rtol = 1e-8, the error at
 /// rtol = 1e-2 (a few 1e-4: the step is also capped by the stability bound) falls at least
-/// tenfold and below 1e-4 (relative) for rtol ≤ 1e-5, where it reaches the floor set by the
-/// window's phase (a 10 s window holds a non-integer number of cycles).
+/// tenfold and below 1e-4 (relative) for the default rtol and tighter ones, where it reaches
+/// the floor set by the window's phase (a 10 s window holds a non-integer number of cycles).
+/// The dominant frequency agrees with the reference's within 1e-3 Hz, 1 % of the window's
+/// 0.1 Hz spectral resolution.
 #[test]
 fn lco_amplitude_converges_with_the_tolerance() {
     let c = Case::tang_dowell();
     let (m, mut y) = static_state(&c, 35.0);
     y[m.structure.phi_index(0)] += 0.1f64.to_radians();
-    let rms = |rtol: f64| {
+    let lco = |rtol: f64| {
         let settings = MarchSettings {
             settle: 40.0,
             sample: 10.0,
@@ -201,18 +203,24 @@ fn lco_amplitude_converges_with_the_tolerance() {
             ..MarchSettings::default()
         };
         let run = time_march::run(&m, &y, &settings, |_| {}).unwrap();
-        time_march::record(35.0, &run, &settings).rms_midspan_mm
+        let r = time_march::record(35.0, &run, &settings);
+        (r.rms_midspan_mm, r.frequency_hz.unwrap())
     };
-    let reference = rms(1e-8);
-    let err = |rtol: f64| (rms(rtol) / reference - 1.0).abs();
-    let loose = err(1e-2);
+    let (reference, f_ref) = lco(1e-8);
+    let err = |rtol: f64| {
+        let (rms, f) = lco(rtol);
+        ((rms / reference - 1.0).abs(), (f - f_ref).abs())
+    };
+    let (loose, _) = err(1e-2);
     assert!(loose > 1e-4, "rtol 1e-2 should show an error: {loose:e}");
-    for rtol in [1e-5, 1e-6, 1e-7] {
-        let e = err(rtol);
+    let default_rtol = MarchSettings::default().rtol;
+    for rtol in [default_rtol, 1e-5, 1e-6, 1e-7] {
+        let (e, ef) = err(rtol);
         assert!(
             e < 1e-4 && e < loose / 10.0,
             "rtol {rtol:e}: {e:e} (loose {loose:e})"
         );
+        assert!(ef < 1e-3, "rtol {rtol:e}: frequency off by {ef:e} Hz");
     }
 }
 

@@ -36,7 +36,12 @@ pub struct MarchSettings {
 impl Default for MarchSettings {
     fn default() -> Self {
         MarchSettings {
-            rtol: 1e-5,
+            // In the LCO the step is set by accuracy, mostly that of the tip strips' stall
+            // filter states. 5e-5 (was 1e-5) takes 29 % fewer right-hand sides there; the LCO
+            // amplitude and frequency are unchanged to the floor of a 10 s window (~5e-5 of
+            // the amplitude against rtol 1e-8: tests/time_march.rs), and the default sweep gives
+            // the same states and jump speeds, amplitudes within 2e-4.
+            rtol: 5e-5,
             atol_scale: 1.0,
             settle: 50.0,
             sample: 50.0,
