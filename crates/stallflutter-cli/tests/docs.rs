@@ -7,8 +7,8 @@
 //! `cargo run --release -- ARGS` line in a ```` ```sh ```` block is the same command without
 //! shown output: it must succeed. `cargo test` and `cargo bench` lines are the developer
 //! commands, not examples, and are skipped. A block tagged `console slow` (minutes of
-//! computation) runs in the ignored test: `cargo test --release --workspace --test docs --
-//! --ignored`.
+//! computation; none at present: the full reproduction takes about 20 s) runs in the ignored
+//! test: `cargo test --release --workspace --test docs -- --ignored`.
 //!
 //! Commands run in a fresh directory with `examples/` linked in, so `--out out` and
 //! `--case examples/goland.toml` work as written. After a deliberate change of output,
@@ -103,8 +103,7 @@ fn parse_block(file: &Path, info: &str, lines: &[(usize, String)]) -> Vec<Exampl
                         line: *no,
                         args: rest.split_whitespace().map(String::from).collect(),
                         expected: None,
-                        // The README's main job: the full reproduction (minutes).
-                        slow: rest.starts_with("reproduce") && !rest.contains("--quick"),
+                        slow: false,
                     });
                 } else if !(cmd.is_empty()
                     || cmd.starts_with("cargo test")
@@ -243,7 +242,7 @@ fn run_examples(slow: bool) {
             }
         }
     }
-    assert!(count > 0, "no examples found");
+    assert!(slow || count > 0, "no examples found");
     assert!(failures.is_empty(), "{}", failures.join("\n\n"));
 }
 
