@@ -441,7 +441,7 @@ impl WithSimd for RowKernel<'_> {
         } = self;
         let lanes = S::F64_LANES;
         let nv = ROW_BLOCK / lanes;
-        let vector_blocks = ROW_BLOCK % lanes == 0 && nv <= 8;
+        let vector_blocks = ROW_BLOCK.is_multiple_of(lanes) && nv <= 8;
         let zero = simd.splat_f64s(0.0);
         for (r, w) in a.start.windows(2).enumerate() {
             let (index, value) = (&a.index[w[0]..w[1]], &a.value[w[0]..w[1]]);
