@@ -153,12 +153,11 @@ impl StripColumns {
     }
 }
 
-/// The kinematics of every strip before the 1/U scaling (spec §4.1): α = θ0 + T X − N Ẋ/U,
-/// dense column-major over [X, Ẋ] (P × 2n, P = padded strips): `base` holds T and
-/// `per_speed` the −N that 1/U multiplies.
+/// α = θ0 + T X − N Ẋ/U of every strip (spec §4.1) before the 1/U scaling, over the α
+/// map's inputs (the X and Ẋ entries with a non-zero T or N column): column c of the map is
+/// base_c + per_speed_c / U, updated in place when the speed changes.
 #[derive(Debug, Clone, Default)]
 struct AlphaParts {
-    constant: Vec<f64>,
     base: Vec<f64>,
     per_speed: Vec<f64>,
 }
@@ -369,7 +368,7 @@ impl Model {
         }
         m.mass_eff_inv = inv;
         m.maps = m.build_maps();
-        m.maps.alpha = m.alpha_map();
+        m.update_alpha_map();
         Ok(m)
     }
 
@@ -383,7 +382,7 @@ impl Model {
         self.speed = speed;
         self.q = 0.5 * rho * speed * speed;
         self.tau = 0.5 * self.chord / speed;
-        self.maps.alpha = self.alpha_map();
+        self.update_alpha_map();
         Ok(())
     }
 
@@ -521,24 +520,39 @@ impl Model {
     }
 
     /// The speed-independent maps (spec §4.1 kinematics, §4.6 strip rule, §5 mass matrix);
-    /// α's map is left to [`Model::alpha_map`].
+    /// α's columns are filled by [`Model::update_alpha_map`].
     fn build_maps(&self) -> Maps {
         let n = self.n();
         let p = padded_strips(self.strips.len());
-        let mut alpha_parts = AlphaParts {
-            constant: vec![0.0; p],
-            base: vec![0.0; p * 2 * n],
-            per_speed: vec![0.0; p * 2 * n],
-        };
+        let (mut constant, mut base, mut per_speed) =
+            (vec![0.0; p], vec![0.0; p * 2 * n], vec![0.0; p * 2 * n]);
         let mut phi_dot = vec![0.0; p * 2 * n];
         for (i, s) in self.strips.iter().enumerate() {
-            alpha_parts.constant[i] = self.root_angle;
+            constant[i] = self.root_angle;
             for k in 0..n {
-                alpha_parts.base[k * p + i] = s.twist[k];
-                alpha_parts.per_speed[(n + k) * p + i] = -s.normal[k];
+                base[k * p + i] = s.twist[k];
+                per_speed[(n + k) * p + i] = -s.normal[k];
                 phi_dot[(n + k) * p + i] = s.twist[k];
             }
         }
+        // The α map's inputs: columns with a non-zero T or N entry (at any speed).
+        let mut alpha = ColumnMap {
+            constant,
+            ..ColumnMap::default()
+        };
+        let mut alpha_parts = AlphaParts::default();
+        for (j, (b, v)) in base
+            .chunks_exact(p)
+            .zip(per_speed.chunks_exact(p))
+            .enumerate()
+        {
+            if b.iter().chain(v).any(|e| *e != 0.0) {
+                alpha.inputs.push(j);
+                alpha_parts.base.extend_from_slice(b);
+                alpha_parts.per_speed.extend_from_slice(v);
+            }
+        }
+        alpha.columns = vec![0.0; alpha_parts.base.len()];
         let inv = &self.mass_eff_inv;
         let c = &self.structure.damping;
         let mut accel = vec![0.0; n * 2 * n];
@@ -549,7 +563,7 @@ impl Model {
             }
         }
         Maps {
-            alpha: ColumnMap::default(),
+            alpha,
             phi_dot: ColumnMap::from_dense(vec![0.0; p], &phi_dot),
             alpha_parts,
             lift: StripColumns::new(&self.strips, n, |s| &s.lift_load),
@@ -558,17 +572,22 @@ impl Model {
         }
     }
 
-    /// α = θ0 + T X − N Ẋ/U of every strip (spec §4.1) at the model's speed.
-    fn alpha_map(&self) -> ColumnMap {
-        let parts = &self.maps.alpha_parts;
+    /// α = θ0 + T X − N Ẋ/U of every strip (spec §4.1) at the model's speed: the α map's
+    /// columns from their parts, in place (no allocation: `set_speed` runs inside the harmonic
+    /// balance's speed derivatives).
+    fn update_alpha_map(&mut self) {
         let inv_speed = 1.0 / self.speed;
-        let dense: Vec<f64> = parts
-            .base
-            .iter()
-            .zip(&parts.per_speed)
-            .map(|(b, v)| b + v * inv_speed)
-            .collect();
-        ColumnMap::from_dense(parts.constant.clone(), &dense)
+        let Maps {
+            alpha, alpha_parts, ..
+        } = &mut self.maps;
+        for ((c, b), v) in alpha
+            .columns
+            .iter_mut()
+            .zip(&alpha_parts.base)
+            .zip(&alpha_parts.per_speed)
+        {
+            *c = b + v * inv_speed;
+        }
     }
 
     /// f(y) of A ẏ = f(y) (spec §5). `gates[i]` = false holds strip i's stall off (onset delay,
