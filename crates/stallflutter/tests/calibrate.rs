@@ -20,6 +20,15 @@ fn set(sets: &[&str]) -> Case {
     case::load(Some("tang-dowell-reference"), &v).unwrap()
 }
 
+/// The measured value of one target quantity of an evaluated candidate.
+fn measured(e: &calibrate::Evaluated, q: Quantity) -> f64 {
+    e.residuals
+        .iter()
+        .find(|r| r.quantity == q)
+        .and_then(|r| r.value)
+        .unwrap_or_else(|| panic!("{q:?} missing"))
+}
+
 fn settings(pairs: &[(&str, &str)]) -> calibrate::Settings {
     pairs
         .iter()
@@ -43,13 +52,7 @@ fn reference_configuration_measures_match_the_independent_numbers() {
         .measures
         .as_ref()
         .expect("reference configuration evaluates");
-    let value = |q: Quantity| {
-        e.residuals
-            .iter()
-            .find(|r| r.quantity == q)
-            .and_then(|r| r.value)
-            .unwrap_or_else(|| panic!("{q:?} missing"))
-    };
+    let value = |q: Quantity| measured(&e, q);
     let uf = value(Quantity::FlutterSpeed);
     assert!((uf - 34.61).abs() < 0.01, "U_F = {uf}");
     let lo = value(Quantity::BandLower);
@@ -96,13 +99,7 @@ fn built_in_default_meets_the_papers_speeds() {
         None,
         "test",
     );
-    let value = |q: Quantity| {
-        e.residuals
-            .iter()
-            .find(|r| r.quantity == q)
-            .and_then(|r| r.value)
-            .unwrap_or_else(|| panic!("{q:?} missing"))
-    };
+    let value = |q: Quantity| measured(&e, q);
     let uf = value(Quantity::FlutterSpeed);
     assert!((34.5 - 0.15..=34.8).contains(&uf), "U_F = {uf}");
     let lo = value(Quantity::BandLower);
