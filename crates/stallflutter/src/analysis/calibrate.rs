@@ -16,17 +16,15 @@
 
 use crate::analysis::flutter::{self, FlutterError};
 use crate::analysis::harmonic_balance::{
-    classical_hopf_start, classical_orbit, ClassicalHb, ClassicalSettings, HbError,
+    classical_hopf_start, classical_orbit, trace_classical, ClassicalHb, ClassicalSettings,
+    ClassicalTrace, HbError,
 };
 use crate::analysis::sweep::{self, Ablation, SweepError, SweepSettings};
 use crate::analysis::time_march::{self, MarchError, MarchSettings, Response};
 use crate::case::{self, Case, CaseError, DeficitMomentReference, Stall};
 use crate::model::{Model, ModelError};
-use crate::nl::continuation::{continue_branch, Event, StopReason};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
-use std::f64::consts::PI;
-use std::ops::ControlFlow;
 use std::sync::Mutex;
 
 /// Departure (m/s) from the speed of the branch's first point that counts as the branch
@@ -127,53 +125,13 @@ pub struct MeasuredBranch {
 pub fn measure_branch(case: &Case, settings: &BranchSettings) -> Result<MeasuredBranch, HbError> {
     let cs_all = settings.classical();
     let (mut hb, hopf, start) = classical_hopf_start(case, &cs_all)?;
-    let n = hb.model.n();
-    let mut cs = cs_all.continuation.clone();
-    cs.p_min = settings.speed_range[0];
-    cs.p_max = settings.speed_range[1];
-    let mut scale = vec![1e-2; 3 * n];
-    scale[2 * n + hb.model.structure.phi_index(0)] = 2.0 * PI * hopf.frequency_hz;
-    cs.scale_x = scale;
-    cs.scale_p = 1.0;
-    let l = hb.model.case.wing.span;
-    let theta_tip = hb.model.structure.torsion_values(l);
-    let phi_idx: Vec<usize> = (0..hb.model.structure.nphi)
-        .map(|j| hb.model.structure.phi_index(j))
-        .collect();
-    let mut points: Vec<(Vec<f64>, f64)> = Vec::new();
-    // Index of the first point after each fold.
-    let mut folds: Vec<(usize, f64)> = Vec::new();
-    let max_twist = settings.max_tip_twist;
-    let result = continue_branch(&mut hb, start, &cs, |ev| {
-        match ev {
-            Event::Point(p) => {
-                points.push((p.x.clone(), p.p));
-                let (mut s, mut c) = (0.0, 0.0);
-                for (j, &k) in phi_idx.iter().enumerate() {
-                    s += theta_tip[j] * p.x[n + k];
-                    if j > 0 {
-                        c += theta_tip[j] * p.x[2 * n + k];
-                    }
-                }
-                if (s * s + c * c).sqrt() > max_twist {
-                    return ControlFlow::Break(());
-                }
-            }
-            Event::Fold(f) => folds.push((f.after_point + 1, f.p)),
-        }
-        ControlFlow::Continue(())
-    });
-    let stop = match result {
-        Ok(b) => match b.stop {
-            StopReason::MaxPoints => format!("point limit ({}) reached", cs.max_points),
-            StopReason::LeftInterval { bound, .. } => format!("speed bound {bound} m/s reached"),
-            StopReason::Observer => {
-                format!("tip twist amplitude beyond {:.0}°", max_twist.to_degrees())
-            }
-        },
-        Err(e) if !points.is_empty() => format!("continuation failed: {e}"),
-        Err(e) => return Err(e.into()),
-    };
+    let ClassicalTrace {
+        points,
+        folds,
+        stop,
+    } = trace_classical(&mut hb, hopf.frequency_hz, start, &cs_all, |_, _, _| {})?;
+    // Index of the first point after each fold, and the fold speed.
+    let mut folds: Vec<(usize, f64)> = folds.into_iter().map(|(i, _, u)| (i, u)).collect();
     // Direction off the Hopf point: the first clear departure in U (the branch is vertical
     // until stall begins, spec §6.4).
     let u_f = hopf.speed_m_s;

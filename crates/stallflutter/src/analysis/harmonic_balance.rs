@@ -692,17 +692,33 @@ pub fn classical_hopf_start(
     ))
 }
 
-/// The paper's classical HB branch from the Hopf point, continued in U through the vertical
-/// segment and the folds, with a Floquet label on every point (spec §6.3a, §6.4).
-pub fn classical_branch(case: &Case, settings: &ClassicalSettings) -> Result<LcoBranch, HbError> {
-    let (mut hb, hopf, start) = classical_hopf_start(case, settings)?;
+/// A classical branch as the continuation traced it: every point's unknowns and speed, the
+/// folds, and why it stopped.
+pub struct ClassicalTrace {
+    pub points: Vec<(Vec<f64>, f64)>,
+    /// Each fold: the index of the first point after it, its unknowns and its speed.
+    pub folds: Vec<(usize, Vec<f64>, f64)>,
+    pub stop: String,
+}
+
+/// Continue the classical HB branch from `start` (the Hopf start of [`classical_hopf_start`])
+/// in U within `settings.speed_range`, up to the tip twist amplitude `settings.max_tip_twist`
+/// (spec §6.4). `on_point(index, x, U)` sees each point as it comes. A failure after the first
+/// point ends the branch and is reported in `stop`.
+pub fn trace_classical(
+    hb: &mut ClassicalHb,
+    hopf_frequency_hz: f64,
+    start: Start,
+    settings: &ClassicalSettings,
+    mut on_point: impl FnMut(usize, &[f64], f64),
+) -> Result<ClassicalTrace, HbError> {
     let n = hb.model.n();
     let mut cs = settings.continuation.clone();
     cs.p_min = settings.speed_range.0;
     cs.p_max = settings.speed_range.1;
     // Unknown scales: modal displacements ~1 cm, ω ~ the Hopf frequency.
     let mut scale = vec![1e-2; 3 * n];
-    scale[2 * n + hb.model.structure.phi_index(0)] = 2.0 * PI * hopf.frequency_hz;
+    scale[2 * n + hb.model.structure.phi_index(0)] = 2.0 * PI * hopf_frequency_hz;
     cs.scale_x = scale;
     cs.scale_p = 1.0;
     let l = hb.model.case.wing.span;
@@ -710,9 +726,56 @@ pub fn classical_branch(case: &Case, settings: &ClassicalSettings) -> Result<Lco
     let phi_idx: Vec<usize> = (0..hb.model.structure.nphi)
         .map(|j| hb.model.structure.phi_index(j))
         .collect();
-    let mut points = 0usize;
-    let mut folds: Vec<(Vec<f64>, f64)> = Vec::new();
     let max_twist = settings.max_tip_twist;
+    let mut points: Vec<(Vec<f64>, f64)> = Vec::new();
+    let mut folds = Vec::new();
+    let result = continue_branch(hb, start, &cs, |ev| {
+        match ev {
+            Event::Point(p) => {
+                on_point(points.len(), &p.x, p.p);
+                points.push((p.x.clone(), p.p));
+                // Tip twist amplitude |φ̂_tip| from Xs, Xc of the torsion coordinates.
+                let (mut s, mut c) = (0.0, 0.0);
+                for (j, &k) in phi_idx.iter().enumerate() {
+                    s += theta_tip[j] * p.x[n + k];
+                    if j > 0 {
+                        c += theta_tip[j] * p.x[2 * n + k];
+                    }
+                }
+                if (s * s + c * c).sqrt() > max_twist {
+                    return ControlFlow::Break(());
+                }
+            }
+            Event::Fold(f) => folds.push((f.after_point + 1, f.x.clone(), f.p)),
+        }
+        ControlFlow::Continue(())
+    });
+    let stop = match result {
+        Ok(b) => match b.stop {
+            crate::nl::continuation::StopReason::MaxPoints => {
+                format!("point limit ({}) reached", cs.max_points)
+            }
+            crate::nl::continuation::StopReason::LeftInterval { bound, .. } => {
+                format!("speed bound {bound} m/s reached")
+            }
+            crate::nl::continuation::StopReason::Observer => {
+                format!("tip twist amplitude beyond {:.0}°", max_twist.to_degrees())
+            }
+        },
+        Err(e) if !points.is_empty() => format!("continuation failed: {e}"),
+        Err(e) => return Err(e.into()),
+    };
+    Ok(ClassicalTrace {
+        points,
+        folds,
+        stop,
+    })
+}
+
+/// The paper's classical HB branch from the Hopf point, continued in U through the vertical
+/// segment and the folds, with a Floquet label on every point (spec §6.3a, §6.4).
+pub fn classical_branch(case: &Case, settings: &ClassicalSettings) -> Result<LcoBranch, HbError> {
+    let (mut hb, hopf, start) = classical_hopf_start(case, settings)?;
     // Floquet labels of the points as they come, in parallel with the continuation (which is
     // sequential): the label tasks run on the other rayon workers, and on this one once the
     // continuation is done.
@@ -728,49 +791,28 @@ pub fn classical_branch(case: &Case, settings: &ClassicalSettings) -> Result<Lco
         rec.trivial_multiplier_error = fl.trivial_error;
         Ok(rec)
     };
-    let result = rayon::scope(|scope| {
-        continue_branch(&mut hb, start, &cs, |ev| {
-            match ev {
-                Event::Point(p) => {
-                    let (x, u, index, tx, label) = (p.x.clone(), p.p, points, tx.clone(), &label);
-                    points += 1;
-                    scope.spawn(move |_| {
-                        // The receiver outlives the scope: a send cannot fail.
-                        let _ = tx.send((index, label(&x, u)));
-                    });
-                    // Tip twist amplitude |φ̂_tip| from Xs, Xc of the torsion coordinates.
-                    let (mut s, mut c) = (0.0, 0.0);
-                    for (j, &k) in phi_idx.iter().enumerate() {
-                        s += theta_tip[j] * p.x[n + k];
-                        if j > 0 {
-                            c += theta_tip[j] * p.x[2 * n + k];
-                        }
-                    }
-                    if (s * s + c * c).sqrt() > max_twist {
-                        return ControlFlow::Break(());
-                    }
-                }
-                Event::Fold(f) => folds.push((f.x.clone(), f.p)),
-            }
-            ControlFlow::Continue(())
-        })
+    let trace = rayon::scope(|scope| {
+        trace_classical(
+            &mut hb,
+            hopf.frequency_hz,
+            start,
+            settings,
+            |index, x, u| {
+                let (x, tx, label) = (x.to_vec(), tx.clone(), &label);
+                scope.spawn(move |_| {
+                    // The receiver outlives the scope: a send cannot fail.
+                    let _ = tx.send((index, label(&x, u)));
+                });
+            },
+        )
     });
     drop(tx);
-    let stop = match result {
-        Ok(b) => match b.stop {
-            crate::nl::continuation::StopReason::MaxPoints => {
-                format!("point limit ({}) reached", cs.max_points)
-            }
-            crate::nl::continuation::StopReason::LeftInterval { bound, .. } => {
-                format!("speed bound {bound} m/s reached")
-            }
-            crate::nl::continuation::StopReason::Observer => {
-                format!("tip twist amplitude beyond {:.0}°", max_twist.to_degrees())
-            }
-        },
-        Err(e) if points > 0 => format!("continuation failed: {e}"),
-        Err(e) => return Err(e.into()),
-    };
+    let ClassicalTrace {
+        points,
+        folds,
+        stop,
+    } = trace?;
+    let points = points.len();
     let mut labelled: Vec<Option<Result<LcoPoint, HbError>>> = (0..points).map(|_| None).collect();
     for (index, rec) in rx {
         labelled[index] = Some(rec);
@@ -786,7 +828,7 @@ pub fn classical_branch(case: &Case, settings: &ClassicalSettings) -> Result<Lco
     let branch = labelled.into_iter().collect::<Result<Vec<_>, _>>()?;
     let folds: Vec<FoldPoint> = folds
         .iter()
-        .map(|(x, u)| {
+        .map(|(_, x, u)| {
             let d = hb.describe(x, *u);
             FoldPoint {
                 speed_m_s: *u,
