@@ -710,6 +710,20 @@ impl Model {
         }
     }
 
+    /// ∂(L, M_ea)/∂[α, φ̇, strip states] of one strip (spec §4.6) from its ONERA Jacobian,
+    /// written into `dload[v] = [∂L, ∂M_ea]`, for the dense and the sparse-row Jacobian.
+    fn load_derivatives(&self, jac: &StripJacobian, dload: &mut [[f64; 2]]) {
+        let qc = self.q * self.chord;
+        let (e_q, e_s, c) = (self.aero.e_q, self.aero.e_s, self.chord);
+        for (v, d) in dload.iter_mut().enumerate().take(2 + self.ns()) {
+            let rate = |slope: f64| if v == 1 { self.tau * slope } else { 0.0 };
+            let dcl1 = jac.d_coeffs[0][v] + rate(self.aero.lift.s);
+            let dcm = jac.d_coeffs[1][v] + jac.d_coeffs[3][v] + rate(self.aero.moment.s);
+            let dcl2 = jac.d_coeffs[2][v];
+            *d = [qc * (dcl1 + dcl2), qc * (c * dcm + e_q * dcl1 + e_s * dcl2)];
+        }
+    }
+
     /// ∂f/∂y (analytic) of A ẏ = f(y), written into `out` (dim × dim).
     pub fn jacobian(
         &self,
@@ -753,26 +767,7 @@ impl Model {
                 .strip_jacobian(self.tau, k.alpha, k.phi_dot, gate, states, strip_jac);
             let nrow = &s.normal;
             let jac = &*strip_jac;
-            // Derivatives of (L, M_ea) w.r.t. [α, φ̇, states...] (spec §4.6).
-            let qc = self.q * self.chord;
-            let (e_q, e_s, c) = (self.aero.e_q, self.aero.e_s, self.chord);
-            for v in 0..2 + ns {
-                let dcl1 = jac.d_coeffs[0][v]
-                    + if v == 1 {
-                        self.tau * self.aero.lift.s
-                    } else {
-                        0.0
-                    };
-                let dcm = jac.d_coeffs[1][v]
-                    + jac.d_coeffs[3][v]
-                    + if v == 1 {
-                        self.tau * self.aero.moment.s
-                    } else {
-                        0.0
-                    };
-                let dcl2 = jac.d_coeffs[2][v];
-                dload[v] = [qc * (dcl1 + dcl2), qc * (c * dcm + e_q * dcl1 + e_s * dcl2)];
-            }
+            self.load_derivatives(jac, &mut dload);
             // Chain rule: α depends on Φ (via φ) and on Ẋ (via V_n); φ̇ on Φ̇.
             // Columns in X: dα/dΦ_j = Θ_j.
             for j in 0..st.nphi {
@@ -905,8 +900,6 @@ impl Model {
                 row[n + c] = -self.structure.damping[(r, c)];
             }
         }
-        let qc = self.q * self.chord;
-        let (e_q, e_s, c) = (self.aero.e_q, self.aero.e_s, self.chord);
         for (i, s) in self.strips.iter().enumerate() {
             let k = self.kinematics(i, x, xd);
             let gate = gates.is_none_or(|g| g[i]);
@@ -920,25 +913,8 @@ impl Model {
                 &aero_states[off..off + ns],
                 jac,
             );
-            // ∂(L, M_ea)/∂[α, φ̇, states] (spec §4.6), as in `jacobian`.
             let mut dload = [[0.0f64; 2]; JAC_COLS];
-            for (v, d) in dload.iter_mut().enumerate().take(2 + ns) {
-                let dcl1 = jac.d_coeffs[0][v]
-                    + if v == 1 {
-                        self.tau * self.aero.lift.s
-                    } else {
-                        0.0
-                    };
-                let dcm = jac.d_coeffs[1][v]
-                    + jac.d_coeffs[3][v]
-                    + if v == 1 {
-                        self.tau * self.aero.moment.s
-                    } else {
-                        0.0
-                    };
-                let dcl2 = jac.d_coeffs[2][v];
-                *d = [qc * (dcl1 + dcl2), qc * (c * dcm + e_q * dcl1 + e_s * dcl2)];
-            }
+            self.load_derivatives(jac, &mut dload);
             // Chain rule through α (t on X, −n/U on Ẋ) and φ̇ (t on Ẋ), spec §4.1.
             for (d, nc) in accel[..n].iter_mut().zip(&s.normal) {
                 *d = -nc / u;
