@@ -2,6 +2,8 @@
 //! integrate: the structured explicit Jacobian against finite differences, and the monodromy of
 //! a vanishing cycle against the eigenvalues of the steady linearisation.
 
+mod common;
+
 use num_complex::Complex64;
 use stallflutter::analysis::flutter;
 use stallflutter::analysis::harmonic_balance::{classical_hopf_start, ClassicalSettings};
@@ -68,40 +70,11 @@ fn vanishing_cycle_multipliers_are_the_exponentials_of_the_flutter_eigenvalues()
 /// blocks and their couplings through α and φ̇).
 #[test]
 fn sparse_explicit_jacobian_matches_finite_differences_of_the_explicit_rhs() {
-    for sets in [
-        vec![
-            "aero.stall.moment_slope=0.7",
-            "aero.stall.deficit_moment_reference=quarter-chord",
-        ],
-        vec![
-            "structure.nonlinearity=cubic",
-            "aero.angle_reference=elastic-axis",
-        ],
-        vec![
-            "aero.lift.lambda=0.2",
-            "aero.moment.lambda=0.3",
-            "aero.moment.alpha=0.6",
-        ],
-    ] {
-        let c = set(&sets);
+    for sets in common::JACOBIAN_VARIANTS {
+        let c = set(sets);
         let m = Model::new(&c, 33.0).unwrap();
         let dim = m.dim();
-        let n = m.n();
-        let mut y: Vec<f64> = (0..dim).map(|i| 0.01 * ((i as f64 * 1.37).sin())).collect();
-        y[m.structure.phi_index(0)] = 0.2;
-        for i in 0..m.strips.len() {
-            let off = m.strip_offset(i);
-            for k in 0..m.ns() {
-                y[off + k] = 0.05 * ((i * 7 + k) as f64).cos();
-            }
-        }
-        let alpha: Vec<f64> = (0..m.strips.len())
-            .map(|i| m.kinematics(i, &y[..n], &y[n..2 * n]).alpha)
-            .collect();
-        assert!(alpha.iter().any(|a| a.abs() > m.aero.alpha_st + 0.01));
-        assert!(alpha
-            .iter()
-            .all(|a| (a.abs() - m.aero.alpha_st).abs() > 1e-3));
+        let y = common::generic_stalled_state(&m);
         let gates: Vec<bool> = (0..m.strips.len()).map(|i| i % 3 != 0).collect();
         let mut scratch = m.jacobian_scratch();
         let mut rows = SparseRows::new(dim);

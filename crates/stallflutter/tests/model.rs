@@ -1,6 +1,8 @@
 //! The assembled model (spec §5), statics (§6.1) and linear flutter (§6.2), each against an
 //! independent value.
 
+mod common;
+
 use faer::Mat;
 use stallflutter::analysis::flutter::{self, FlutterSettings};
 use stallflutter::analysis::statics::{self, StaticError, StaticSettings};
@@ -74,47 +76,11 @@ fn static_solution_is_a_fixed_point_of_the_time_domain_model() {
 /// strips past the stall angle (away from the kink), with the onset gates both ways.
 #[test]
 fn analytic_jacobian_matches_finite_differences() {
-    for sets in [
-        vec![
-            "aero.stall.moment_slope=0.7",
-            "aero.stall.deficit_moment_reference=quarter-chord",
-        ],
-        vec![
-            "structure.nonlinearity=cubic",
-            "aero.angle_reference=elastic-axis",
-        ],
-        vec![
-            "aero.lift.lambda=0.2",
-            "aero.moment.lambda=0.3",
-            "aero.moment.alpha=0.6",
-        ],
-    ] {
-        let c = set(&sets);
+    for sets in common::JACOBIAN_VARIANTS {
+        let c = set(sets);
         let m = Model::new(&c, 33.0).unwrap();
         let dim = m.dim();
-        let n = m.n();
-        // A deterministic, generic state: twist large enough to stall the outer strips.
-        let mut y: Vec<f64> = (0..dim).map(|i| 0.01 * ((i as f64 * 1.37).sin())).collect();
-        y[m.structure.phi_index(0)] = 0.2;
-        for i in 0..m.strips.len() {
-            let off = m.strip_offset(i);
-            for k in 0..m.ns() {
-                y[off + k] = 0.05 * ((i * 7 + k) as f64).cos();
-            }
-        }
-        let alpha: Vec<f64> = (0..m.strips.len())
-            .map(|i| m.kinematics(i, &y[..n], &y[n..2 * n]).alpha)
-            .collect();
-        assert!(
-            alpha.iter().any(|a| a.abs() > m.aero.alpha_st + 0.01),
-            "{alpha:?}"
-        );
-        assert!(
-            alpha
-                .iter()
-                .all(|a| (a.abs() - m.aero.alpha_st).abs() > 1e-3),
-            "kink too close"
-        );
+        let y = common::generic_stalled_state(&m);
         let gates: Vec<bool> = (0..m.strips.len()).map(|i| i % 3 != 0).collect();
         for g in [None, Some(&gates[..])] {
             let mut ws = m.workspace();

@@ -1,0 +1,51 @@
+//! Shared by the Jacobian tests of `model.rs` and `floquet.rs`.
+
+use stallflutter::model::Model;
+
+/// Case overrides that exercise every branch of the strip Jacobian: a moment break with the
+/// literal deficit, the cubic structure with the elastic-axis angle, and the lag states.
+pub const JACOBIAN_VARIANTS: [&[&str]; 3] = [
+    &[
+        "aero.stall.moment_slope=0.7",
+        "aero.stall.deficit_moment_reference=quarter-chord",
+    ],
+    &[
+        "structure.nonlinearity=cubic",
+        "aero.angle_reference=elastic-axis",
+    ],
+    &[
+        "aero.lift.lambda=0.2",
+        "aero.moment.lambda=0.3",
+        "aero.moment.alpha=0.6",
+    ],
+];
+
+/// A deterministic, generic state: twist large enough to stall the outer strips, every strip
+/// away from the kink at α_st (where the derivative jumps).
+pub fn generic_stalled_state(m: &Model) -> Vec<f64> {
+    let n = m.n();
+    let mut y: Vec<f64> = (0..m.dim())
+        .map(|i| 0.01 * ((i as f64 * 1.37).sin()))
+        .collect();
+    y[m.structure.phi_index(0)] = 0.2;
+    for i in 0..m.strips.len() {
+        let off = m.strip_offset(i);
+        for k in 0..m.ns() {
+            y[off + k] = 0.05 * ((i * 7 + k) as f64).cos();
+        }
+    }
+    let alpha: Vec<f64> = (0..m.strips.len())
+        .map(|i| m.kinematics(i, &y[..n], &y[n..2 * n]).alpha)
+        .collect();
+    assert!(
+        alpha.iter().any(|a| a.abs() > m.aero.alpha_st + 0.01),
+        "{alpha:?}"
+    );
+    assert!(
+        alpha
+            .iter()
+            .all(|a| (a.abs() - m.aero.alpha_st).abs() > 1e-3),
+        "kink too close"
+    );
+    y
+}
