@@ -287,7 +287,7 @@ pub enum ModelError {
 /// It holds the resolved case, the structure (spec §3), the aerodynamic constants (§4), the
 /// strips with their rows, the aerodynamic mass M_a (§4.5), (M − M_a)⁻¹ and the right-hand
 /// side's maps. It is immutable: a different wing is a different case.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Wing {
     case: Case,
     structure: Structure,
