@@ -741,6 +741,7 @@ fn march(case: &Case, args: MarchArgs, so: &mut String) -> Result<Outcome> {
             args.duration,
             &settings,
             &statics::StaticSettings::default(),
+            &stallflutter::api::Control::none(),
         )?;
         if args.json {
             print_json(so, &rec)?;
@@ -811,6 +812,7 @@ fn march(case: &Case, args: MarchArgs, so: &mut String) -> Result<Outcome> {
                 b.set_position(p.done as u64);
                 b.set_message(progress_message(&p));
             },
+            &stallflutter::api::Control::none(),
         )?;
         for b in &bars {
             b.finish();
@@ -921,10 +923,14 @@ fn study(file: &std::path::Path, out: &std::path::Path, so: &mut String) -> Resu
         .progress_chars("=> "),
     );
     bar.set_prefix("study");
-    let summary = stallflutter::study::run(&study, out, &|done, total| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-    })?;
+    let shown = bar.clone();
+    let control = stallflutter::api::Control::none().with_progress(std::sync::Arc::new(
+        move |done: usize, total: usize, _: &str| {
+            shown.set_length(total as u64);
+            shown.set_position(done as u64);
+        },
+    ));
+    let summary = stallflutter::study::run(&study, out, &control)?;
     bar.finish_and_clear();
     writeln!(
         so,

@@ -14,6 +14,8 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::Arc;
 
+pub use crate::control::{Cancelled, Control};
+
 /// A bad analysis setting (a CLI flag or a study's `[settings]` key): which, its value, why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{key} `{value}`: {reason}")]
@@ -54,6 +56,13 @@ pub enum RunError {
     March(#[from] time_march::MarchError),
     #[error(transparent)]
     Sweep(#[from] sweep::SweepError),
+    #[error(transparent)]
+    Calibrate(#[from] crate::analysis::calibrate::CalibrationError),
+    #[error(transparent)]
+    Reproduce(#[from] crate::analysis::reproduce::ReproduceError),
+    /// Stopped through its [`Control`]'s cancel flag (issue 12).
+    #[error("{0}")]
+    Cancelled(#[from] Cancelled),
 }
 
 impl RunError {
@@ -97,6 +106,11 @@ impl RunError {
     /// Bad input (case or setting) rather than a solver failure.
     pub fn is_input_error(&self) -> bool {
         matches!(self, RunError::Case(_) | RunError::Setting(_))
+    }
+
+    /// The run was stopped through its [`Control`] (at any depth of the analysis).
+    pub fn is_cancelled(&self) -> bool {
+        crate::control::is_cancelled(self)
     }
 }
 
@@ -348,20 +362,16 @@ impl Analysis {
         Ok(())
     }
 
-    /// Run on `case`. `progress` gets (done, total) where the analysis reports it.
-    pub fn run(
-        &self,
-        case: &Case,
-        progress: &(dyn Fn(usize, usize) + Sync),
-    ) -> Result<Output, RunError> {
+    /// Run on `case` under `control` (its cancel flag is checked and its progress reported
+    /// by every analysis; a cancelled run returns [`RunError::Cancelled`] or an error for
+    /// which [`RunError::is_cancelled`] holds).
+    pub fn run(&self, case: &Case, control: &Control) -> Result<Output, RunError> {
         Ok(match self {
-            Analysis::Modes(_) => Output::Modes(run_modes(case)?),
-            Analysis::Static(a) => Output::Static(run_static(case, a)?),
-            Analysis::Flutter(a) => Output::Flutter(run_flutter(case, a)?),
-            Analysis::Hb(a) => Output::Hb(run_hb(case, a)?),
-            Analysis::March(a) => Output::March(run_march(case, a, None, false, &|p| {
-                progress(p.done, p.total)
-            })?),
+            Analysis::Modes(_) => Output::Modes(run_modes(case, control)?),
+            Analysis::Static(a) => Output::Static(run_static(case, a, control)?),
+            Analysis::Flutter(a) => Output::Flutter(run_flutter(case, a, control)?),
+            Analysis::Hb(a) => Output::Hb(run_hb(case, a, control)?),
+            Analysis::March(a) => Output::March(run_march(case, a, None, false, &|_| {}, control)?),
         })
     }
 }
@@ -623,52 +633,80 @@ pub enum Scalar {
     Missing,
 }
 
-/// The case's default speed ranges (its `[analysis]` section, else the flutter search).
-fn default_ranges(wing: &Arc<Wing>) -> Result<speeds::DefaultRanges, RunError> {
-    speeds::defaults(wing, &flutter::FlutterSettings::default()).map_err(|e| match e {
+/// Flutter settings of the facade: the defaults, under `control`.
+fn flutter_settings(control: &Control) -> flutter::FlutterSettings {
+    flutter::FlutterSettings {
+        control: control.clone(),
+        ..flutter::FlutterSettings::default()
+    }
+}
+
+/// The case's default speed ranges (its `[analysis]` section, else the flutter search, which
+/// stops with `control` but does not report: its counts are not the analysis').
+pub fn default_ranges(
+    wing: &Arc<Wing>,
+    control: &Control,
+) -> Result<speeds::DefaultRanges, RunError> {
+    speeds::defaults(wing, &flutter_settings(&control.quiet())).map_err(|e| match e {
         speeds::SpeedsError::Flutter(f) => RunError::Flutter(f),
         e => RunError::Setting(setting_error("speeds", "default", &e.to_string())),
     })
 }
 
-/// Natural modes about the gravity equilibrium.
-pub fn run_modes(case: &Case) -> Result<modes::ModesResult, RunError> {
+/// Natural modes about the gravity equilibrium (fast: `control` is checked before).
+pub fn run_modes(case: &Case, control: &Control) -> Result<modes::ModesResult, RunError> {
+    control.check()?;
     Ok(modes::run(
         &Wing::new(case)?,
         &modes::ModesSettings::default(),
     )?)
 }
 
-/// The static branch over `speeds`.
-pub fn run_static(case: &Case, args: &StaticArgs) -> Result<statics::StaticResult, RunError> {
+/// The static branch over `speeds` (spec §6.1), reported per speed (`"static"`).
+pub fn run_static(
+    case: &Case,
+    args: &StaticArgs,
+    control: &Control,
+) -> Result<statics::StaticResult, RunError> {
     let wing = Wing::new(case)?;
     let speeds = match &args.speeds {
         Some(text) => parse_range("speeds", text)?,
-        None => default_ranges(&wing)?.static_speeds,
+        None => default_ranges(&wing, control)?.static_speeds,
     };
-    Ok(statics::sweep(
+    Ok(statics::sweep_with(
         &wing,
         &speeds,
         &statics::StaticSettings::default(),
+        control,
     )?)
 }
 
-/// Linear flutter and divergence over `speeds` (default: the case's, else the search's).
-pub fn run_flutter(case: &Case, args: &FlutterArgs) -> Result<flutter::FlutterResult, RunError> {
+/// Linear flutter and divergence over `speeds` (default: the case's, else the search's;
+/// spec §6.2), reported per speed (`"flutter"`).
+pub fn run_flutter(
+    case: &Case,
+    args: &FlutterArgs,
+    control: &Control,
+) -> Result<flutter::FlutterResult, RunError> {
     let wing = Wing::new(case)?;
-    let settings = flutter::FlutterSettings::default();
+    let settings = flutter_settings(control);
     Ok(match &args.speeds {
         Some(text) => flutter::sweep(&wing, &parse_range("speeds", text)?, &settings)?,
         None => speeds::default_flutter(&wing, &settings)?.0,
     })
 }
 
-/// The LCO branch by classical or AFT harmonic balance.
-pub fn run_hb(case: &Case, args: &HbArgs) -> Result<crate::analysis::lco::LcoBranch, RunError> {
+/// The LCO branch by classical or AFT harmonic balance (spec §6.3–§6.4), reported per
+/// continuation point (`"hb"`, of at most the point limit).
+pub fn run_hb(
+    case: &Case,
+    args: &HbArgs,
+    control: &Control,
+) -> Result<crate::analysis::lco::LcoBranch, RunError> {
     let wing = Wing::new(case)?;
     let speed_range = match &args.speeds {
         Some(text) => parse_interval("speeds", text)?,
-        None => default_ranges(&wing)?.hb_speeds,
+        None => default_ranges(&wing, control)?.hb_speeds,
     };
     Ok(match args.method {
         HbMethod::Classical => {
@@ -684,6 +722,7 @@ pub fn run_hb(case: &Case, args: &HbArgs) -> Result<crate::analysis::lco::LcoBra
                 &wing,
                 &harmonic_balance::ClassicalSettings {
                     speed_range,
+                    control: control.clone(),
                     ..Default::default()
                 },
             )?
@@ -695,6 +734,7 @@ pub fn run_hb(case: &Case, args: &HbArgs) -> Result<crate::analysis::lco::LcoBra
                 &aft::AftSettings {
                     harmonics: args.harmonics.unwrap_or(3),
                     speed_range,
+                    control: control.clone(),
                     ..Default::default()
                 },
             )?
@@ -702,14 +742,17 @@ pub fn run_hb(case: &Case, args: &HbArgs) -> Result<crate::analysis::lco::LcoBra
     })
 }
 
-/// Time marching: one run at `args.speed`, the ablation, or the up/down sweep (records
-/// logged in `log_dir`, resumed with `resume`).
+/// Time marching (spec §6.5, §6.6): one run at `args.speed`, the ablation, or the up/down
+/// sweep (records logged in `log_dir`, resumed with `resume`). `progress` gets the sweep's
+/// own reports (direction, speed, simulated time); `control` is checked at every integrator
+/// step and reports per speed (`"march"`; the single run in percent of its duration).
 pub fn run_march(
     case: &Case,
     args: &MarchArgs,
     log_dir: Option<&Path>,
     resume: bool,
     progress: &(dyn Fn(sweep::Progress) + Sync),
+    control: &Control,
 ) -> Result<MarchOutput, RunError> {
     let settings = args.march_settings()?;
     check_single(args)?;
@@ -721,12 +764,13 @@ pub fn run_march(
             args.duration,
             &settings,
             &statics::StaticSettings::default(),
+            control,
         )?;
         return Ok(MarchOutput::Single(record, Box::new(run)));
     }
     let speeds = match &args.speeds {
         Some(text) => parse_range("speeds", text)?,
-        None => default_ranges(&wing)?.march_speeds,
+        None => default_ranges(&wing, control)?.march_speeds,
     };
     let sweep_settings = sweep::SweepSettings {
         march: settings,
@@ -735,14 +779,80 @@ pub fn run_march(
         direction: args.direction,
     };
     if args.ablation {
-        let rows = sweep::ablation(&wing, &sweep_settings, log_dir, resume, &|_, p| progress(p))?;
+        // Three sweeps in parallel: `control` reports the configurations' speeds together.
+        let total = sweep_total(&sweep_settings);
+        let done = std::sync::Mutex::new([0usize; 3]);
+        let rows = sweep::ablation(
+            &wing,
+            &sweep_settings,
+            log_dir,
+            resume,
+            &|a, p| {
+                progress(p);
+                if let Ok(mut d) = done.lock() {
+                    let i = sweep::Ablation::ALL
+                        .iter()
+                        .position(|x| *x == a)
+                        .unwrap_or(0);
+                    d[i] = d[i].max(p.done);
+                    control.progress(d.iter().sum(), 3 * total, "march");
+                }
+            },
+            control,
+        )?;
         return Ok(MarchOutput::Ablation(rows));
     }
-    Ok(MarchOutput::Sweep(sweep::run(
+    Ok(MarchOutput::Sweep(sweep::run_with(
         &wing,
         &sweep_settings,
         log_dir,
         resume,
         progress,
+        control,
     )?))
+}
+
+/// `stallflutter calibrate` (spec §9): the fit of the unknown data, the full search or
+/// `quick`'s, under `control` (checked before every candidate, reported per candidate as
+/// `"calibrate"`).
+pub fn run_calibrate(
+    case: &Case,
+    quick: bool,
+    control: &Control,
+) -> Result<crate::analysis::calibrate::CalibrationResult, RunError> {
+    use crate::analysis::calibrate::{calibrate, CalibrationSettings};
+    let settings = CalibrationSettings {
+        control: control.clone(),
+        ..if quick {
+            CalibrationSettings::quick()
+        } else {
+            CalibrationSettings::default()
+        }
+    };
+    Ok(calibrate(&Wing::new(case)?, &settings)?)
+}
+
+/// `stallflutter reproduce` without the files: everything that applies to `case` (spec §7),
+/// under `control` (its parts check the flag; reported per finished part, labelled with what
+/// finished). `note` gets the same line per part (from any thread).
+pub fn run_reproduce(
+    case: &Case,
+    quick: bool,
+    note: &(dyn Fn(&str) + Sync),
+    control: &Control,
+) -> Result<crate::analysis::reproduce::Reproduction, RunError> {
+    use crate::analysis::reproduce::{reproduce, ReproduceSettings};
+    let settings = ReproduceSettings {
+        control: control.clone(),
+        ..ReproduceSettings::for_case(case, quick)?
+    };
+    Ok(reproduce(&Wing::new(case)?, &settings, note)?)
+}
+
+/// Runs (speeds) of a sweep: up and down share the top speed.
+fn sweep_total(s: &sweep::SweepSettings) -> usize {
+    match s.direction {
+        sweep::Direction::Both => (2 * s.speeds.len()).saturating_sub(1),
+        _ => s.speeds.len(),
+    }
 }

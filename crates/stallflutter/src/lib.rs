@@ -31,6 +31,7 @@ pub mod aero;
 pub mod analysis;
 pub mod api;
 pub mod case;
+pub mod control;
 pub mod error;
 #[cfg(feature = "plots")]
 pub mod figures;

@@ -43,6 +43,10 @@ pub enum StudyError {
     PointFile { path: String, reason: String },
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// Stopped through its [`api::Control`] (issue 12): the points finished are in the
+    /// directory, the rest is computed by the next run.
+    #[error("{0}")]
+    Cancelled(#[from] api::Cancelled),
 }
 
 fn invalid(key: &str, reason: impl Into<String>) -> StudyError {
@@ -339,21 +343,25 @@ impl Study {
         Ok(c)
     }
 
-    /// Run point `index`. A numerical failure (or a panic) is recorded in the point, not
-    /// returned: the study goes on.
+    /// Run point `index` under `control`. A numerical failure (or a panic) is recorded in
+    /// the point, not returned: the study goes on. A cancelled point is not a result: it
+    /// returns [`StudyError::Cancelled`].
     pub fn run_point(
         &self,
         index: usize,
-        progress: &(dyn Fn(usize, usize) + Sync),
+        control: &api::Control,
     ) -> Result<PointRecord, StudyError> {
         let analysis = self.analysis()?;
         let case = self.case_at(index)?;
         let started = std::time::Instant::now();
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            analysis.run(&case, progress)
+            analysis.run(&case, control)
         }));
         let outcome: Result<Output, (String, Option<f64>, Option<f64>)> = match outcome {
             Ok(Ok(o)) => Ok(o),
+            Ok(Err(e)) if e.is_cancelled() || control.is_cancelled() => {
+                return Err(api::Cancelled.into())
+            }
             Ok(Err(e)) => Err((e.to_string(), e.speed(), e.residual())),
             Err(panic) => Err((
                 format!(
@@ -642,24 +650,25 @@ pub struct RunSummary {
 }
 
 /// Run the study on this machine (rayon over the missing points), writing into `out`.
-/// `progress(done, total)` is called as points finish.
-pub fn run(
-    study: &Study,
-    out: &Path,
-    progress: &(dyn Fn(usize, usize) + Sync),
-) -> Result<RunSummary, StudyError> {
+/// `control` reports `(points done, points to compute, "study")` as points finish and is
+/// checked before and inside every point; a cancelled run leaves the finished points (the
+/// next run computes the rest) and no `results.csv` of this run.
+pub fn run(study: &Study, out: &Path, control: &api::Control) -> Result<RunSummary, StudyError> {
     use rayon::prelude::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
     let missing = prepare(out, study)?;
     let total = missing.len();
     let done = AtomicUsize::new(0);
-    progress(0, total);
+    control.progress(0, total, "study");
+    // The points run in parallel: each gets the cancel flag only.
+    let point_control = control.quiet();
     missing
         .par_iter()
         .try_for_each(|&i| -> Result<(), StudyError> {
-            let record = study.run_point(i, &|_, _| {})?;
+            control.check()?;
+            let record = study.run_point(i, &point_control)?;
             write_point(out, study, &record.to_json())?;
-            progress(done.fetch_add(1, Ordering::SeqCst) + 1, total);
+            control.progress(done.fetch_add(1, Ordering::SeqCst) + 1, total, "study");
             Ok(())
         })?;
     write_results(out, study)?;

@@ -92,7 +92,7 @@ fn bad_studies_are_refused_naming_the_key() {
 fn a_study_row_is_what_the_analysis_gives_for_that_case() {
     let dir = tempfile::tempdir().unwrap();
     let s = flutter_study();
-    let summary = study::run(&s, dir.path(), &|_, _| {}).unwrap();
+    let summary = study::run(&s, dir.path(), &api::Control::none()).unwrap();
     assert_eq!(
         (summary.computed, summary.reused, summary.failed),
         (6, 0, 0)
@@ -102,6 +102,7 @@ fn a_study_row_is_what_the_analysis_gives_for_that_case() {
         &api::FlutterArgs {
             speeds: Some("30:36:1".into()),
         },
+        &api::Control::none(),
     )
     .unwrap();
     let point = study::read_point(dir.path(), 4).unwrap().unwrap();
@@ -131,18 +132,18 @@ fn a_study_row_is_what_the_analysis_gives_for_that_case() {
 fn a_rerun_computes_only_missing_points_and_a_different_study_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let s = flutter_study();
-    study::run(&s, dir.path(), &|_, _| {}).unwrap();
+    study::run(&s, dir.path(), &api::Control::none()).unwrap();
     let before = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
     std::fs::remove_file(dir.path().join("points/p00002.json")).unwrap();
     std::fs::remove_file(dir.path().join("points/p00005.json")).unwrap();
     assert_eq!(study::prepare(dir.path(), &s).unwrap(), [2, 5]);
-    let summary = study::run(&s, dir.path(), &|_, _| {}).unwrap();
+    let summary = study::run(&s, dir.path(), &api::Control::none()).unwrap();
     assert_eq!((summary.computed, summary.reused), (2, 4));
     let after = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
     assert_eq!(before, after);
     let other = Study::from_toml(&FLUTTER.replace("30:36:1", "31:36:1"), Path::new(".")).unwrap();
     assert!(matches!(
-        study::run(&other, dir.path(), &|_, _| {}),
+        study::run(&other, dir.path(), &api::Control::none()),
         Err(StudyError::Different { .. })
     ));
 }
@@ -162,7 +163,7 @@ speeds = "5:12"
 "#;
     let s = Study::from_toml(text, Path::new(".")).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let summary = study::run(&s, dir.path(), &|_, _| {}).unwrap();
+    let summary = study::run(&s, dir.path(), &api::Control::none()).unwrap();
     assert_eq!((summary.computed, summary.failed), (2, 2));
     let p = study::read_point(dir.path(), 1).unwrap().unwrap();
     let error = p.error.unwrap();

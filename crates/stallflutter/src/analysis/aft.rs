@@ -204,6 +204,10 @@ pub struct AftSettings {
     /// Label every point by Floquet multipliers (spec §6.4); `false` leaves `stable` false and
     /// the multiplier fields NaN.
     pub floquet_labels: bool,
+    /// Cancel flag and progress of the run (issue 12): the Hopf search per speed, the
+    /// continuation per point; not a numerical setting, so not serialised.
+    #[serde(skip)]
+    pub control: crate::control::Control,
 }
 
 impl Default for AftSettings {
@@ -246,6 +250,7 @@ impl Default for AftSettings {
             reference_amplitude_mm: 10.0,
             max_tip_twist_deg: 60.0,
             floquet_labels: true,
+            control: crate::control::Control::none(),
         }
     }
 }
@@ -272,6 +277,9 @@ pub enum AftError {
         "the Hopf point U = {speed:.4} m/s lies outside the speed range [{lo:.4}, {hi:.4}] m/s"
     )]
     HopfOutside { speed: f64, lo: f64, hi: f64 },
+    /// Stopped through its [`crate::control::Control`] (issue 12).
+    #[error("{0}")]
+    Cancelled(#[from] crate::control::Cancelled),
     #[error("Hopf refinement near U = {speed:.6} m/s did not converge: Re λ = {growth:.3e} 1/s after {iterations} secant steps")]
     HopfRefinement {
         speed: f64,
@@ -645,6 +653,15 @@ pub fn aft_branch(wing: &Arc<Wing>, settings: &AftSettings) -> Result<LcoBranch,
 /// why is in [`LcoBranch::stop`]: a speed bound, the point limit, the tip-twist bound, or a
 /// continuation failure (with its U, amplitude, step and residual) after the points found.
 pub fn aft_branch_full(wing: &Arc<Wing>, settings: &AftSettings) -> Result<AftBranch, AftError> {
+    // The Hopf search's flutter sweep stops with the branch (its counts are not the branch's).
+    let with_flag = AftSettings {
+        flutter: FlutterSettings {
+            control: settings.control.quiet(),
+            ..settings.flutter.clone()
+        },
+        ..settings.clone()
+    };
+    let settings = &with_flag;
     validate(wing.case(), settings)?;
     let (lo, hi) = settings.speed_range;
     let hopf = hopf_point(wing, settings)?;
@@ -732,12 +749,14 @@ pub fn aft_branch_full(wing: &Arc<Wing>, settings: &AftSettings) -> Result<AftBr
             continuation: cont,
             max_tip_twist: settings.max_tip_twist_deg.to_radians(),
             labels: settings.floquet_labels,
+            control: settings.control.clone(),
         },
     )
     .map_err(|source| AftError::Continuation {
         speed: hopf.speed,
         source,
     })?;
+    settings.control.check()?;
     // Sign changes of dU/ds on the vertical segment are round-off, not folds.
     let speeds: Vec<f64> = points.iter().map(|p| p.1).collect();
     let departure = lco::departure_index(&speeds, lco::VERTICAL_SEGMENT_RELATIVE * hopf.speed);

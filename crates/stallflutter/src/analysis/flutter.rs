@@ -4,6 +4,7 @@
 
 use crate::analysis::modes::{self, ModesSettings};
 use crate::analysis::statics::{self, StaticError, StaticSettings, StaticTracker};
+use crate::control::{Cancelled, Control};
 use crate::model::{Model, ModelError, Wing};
 use crate::structure::ModeKind;
 use faer::{c64, MatRef};
@@ -17,6 +18,10 @@ pub struct FlutterSettings {
     pub tol: f64,
     /// |Re λ| ≤ neutral · |λ| counts as neutral (spec §6.2).
     pub neutral: f64,
+    /// Cancel flag and progress (`"flutter"`, per speed) of the sweep (issue 12); not a
+    /// numerical setting, so not serialised.
+    #[serde(skip)]
+    pub control: Control,
 }
 
 impl Default for FlutterSettings {
@@ -25,6 +30,7 @@ impl Default for FlutterSettings {
             statics: StaticSettings::default(),
             tol: 1e-4,
             neutral: 1e-9,
+            control: Control::none(),
         }
     }
 }
@@ -116,6 +122,9 @@ pub enum FlutterError {
     NoOscillatory(f64),
     #[error("flutter sweep needs ascending positive speeds")]
     Speeds,
+    /// Stopped through its [`Control`] (issue 12).
+    #[error("{0}")]
+    Cancelled(#[from] Cancelled),
 }
 
 /// One eigen-solution of the linearised system.
@@ -489,6 +498,8 @@ pub fn sweep_with_progress(
         .chain(speeds.iter().map(|&u| (u, true)))
         .enumerate()
     {
+        settings.control.check()?;
+        settings.control.progress(done, total, "flutter");
         let started = std::time::Instant::now();
         let Some((_m, _x, pairs)) = analyse(wing, &mut tracker, u)? else {
             break;
@@ -602,6 +613,7 @@ fn refine_flutter(
     let mut freq = f64::NAN;
     // Bounded: bisection stops at a few ulps of the speed even for tol ≤ 0 or below round-off.
     while hi - lo > settings.tol.max(4.0 * f64::EPSILON * hi.abs()) {
+        settings.control.check()?;
         let mid = 0.5 * (lo + hi);
         let p = branch_at(wing, settings, mid, &shape)?;
         freq = p.frequency_hz();
@@ -642,6 +654,7 @@ fn refine_divergence(
 ) -> Result<f64, FlutterError> {
     // Bounded: bisection stops at a few ulps of the speed even for tol ≤ 0 or below round-off.
     while hi - lo > settings.tol.max(4.0 * f64::EPSILON * hi.abs()) {
+        settings.control.check()?;
         let mid = 0.5 * (lo + hi);
         match max_real_eigen(wing, settings, mid)? {
             Some(r) if r < 0.0 => lo = mid,

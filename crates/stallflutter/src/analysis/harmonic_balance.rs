@@ -337,6 +337,9 @@ pub enum HbError {
     Settings(String),
     #[error("Floquet analysis at U = {speed:.4} m/s failed: {reason}")]
     Floquet { speed: f64, reason: String },
+    /// Stopped through its [`crate::control::Control`] (issue 12).
+    #[error("{0}")]
+    Cancelled(#[from] crate::control::Cancelled),
 }
 
 /// Floquet stability of one periodic solution.
@@ -564,6 +567,10 @@ pub struct ClassicalSettings {
     pub flutter_speeds: Option<Vec<f64>>,
     /// The branch stops (cleanly, reported) beyond this tip twist amplitude (rad).
     pub max_tip_twist: f64,
+    /// Cancel flag and progress of the run (issue 12): the Hopf search per speed, the
+    /// continuation per point; not a numerical setting, so not serialised.
+    #[serde(skip)]
+    pub control: crate::control::Control,
 }
 
 impl Default for ClassicalSettings {
@@ -582,6 +589,7 @@ impl Default for ClassicalSettings {
             start_amplitude: 1e-5,
             flutter_speeds: None,
             max_tip_twist: 60f64.to_radians(),
+            control: crate::control::Control::none(),
         }
     }
 }
@@ -662,7 +670,14 @@ pub fn classical_hopf_start(
         Some(_) => return Err(HbError::Settings("no speed in the flutter sweep".into())),
         None => lco::hopf_search_speeds(hi),
     };
-    let fl = flutter::sweep(wing, &speeds, &FlutterSettings::default())?;
+    let fl = flutter::sweep(
+        wing,
+        &speeds,
+        &FlutterSettings {
+            control: settings.control.quiet(),
+            ..FlutterSettings::default()
+        },
+    )?;
     let uf = fl.flutter_speed_m_s.ok_or(HbError::NoHopf {
         lo: speeds[0],
         hi: speeds[speeds.len() - 1],
@@ -746,8 +761,10 @@ pub fn trace_classical(
             continuation: cs,
             max_tip_twist: settings.max_tip_twist,
             labels,
+            control: settings.control.clone(),
         },
     )?;
+    settings.control.check()?;
     Ok(trace)
 }
 

@@ -390,6 +390,10 @@ pub struct TraceSettings {
     pub max_tip_twist: f64,
     /// Label every point by its Floquet multipliers; `false` describes the points only.
     pub labels: bool,
+    /// Cancel flag and progress (`"hb"`, per point, of at most the point limit) (issue 12).
+    /// A cancelled trace ends at its next step and skips the labels not yet started; the
+    /// caller turns that into its `Cancelled` error ([`crate::control::Control::check`]).
+    pub control: crate::control::Control,
 }
 
 /// A branch as [`trace`] followed it.
@@ -416,10 +420,11 @@ pub fn trace<F: LcoFormulation>(
 ) -> Result<Traced, ContinuationError> {
     let template = formulation.clone();
     let labels = settings.labels;
+    let control = &settings.control;
     let label = |x: &[f64], u: f64| -> LcoPoint {
         let mut local = template.clone();
         let mut rec = local.describe(x, u);
-        if labels {
+        if labels && !control.is_cancelled() {
             match local.floquet_label(x, u) {
                 Ok((stable, max_mu, trivial)) => {
                     rec.stable = stable;
@@ -439,8 +444,12 @@ pub fn trace<F: LcoFormulation>(
     let max_twist = settings.max_tip_twist;
     let result = rayon::scope(|scope| {
         continue_branch(formulation, start, &settings.continuation, |ev| {
+            if control.is_cancelled() {
+                return ControlFlow::Break(());
+            }
             match ev {
                 Event::Point(p) => {
+                    control.progress(points.len() + 1, settings.continuation.max_points, "hb");
                     let (index, x, tx, label) = (points.len(), p.x.clone(), tx.clone(), &label);
                     let u = p.p;
                     scope.spawn(move |_| {

@@ -18,6 +18,7 @@ use crate::analysis::sweep::{
 };
 use crate::analysis::time_march::MarchSettings;
 use crate::case::{Case, DeficitMomentReference, Nonlinearity, StallModel};
+use crate::control::{Cancelled, Control};
 use crate::model::Wing;
 use serde::Serialize;
 use std::sync::Arc;
@@ -36,6 +37,10 @@ pub struct ReproduceSettings {
     pub literal_march: SweepSettings,
     /// Root angles (degrees) of the hysteresis map.
     pub root_angles: Vec<f64>,
+    /// Cancel flag and progress (`(parts done, parts, what finished)`) of the run (issue 12);
+    /// not a numerical setting, so not serialised.
+    #[serde(skip)]
+    pub control: Control,
 }
 
 use speeds::grid;
@@ -70,6 +75,7 @@ impl Default for ReproduceSettings {
             ablation: sweep_settings(grid(32.0, 38.0, 0.5), 50.0, 20.0, Direction::Both),
             literal_march: sweep_settings(vec![34.0, 35.0], 30.0, 10.0, Direction::Up),
             root_angles: grid(0.0, 3.0, 0.5),
+            control: Control::none(),
         }
     }
 }
@@ -130,6 +136,7 @@ impl ReproduceSettings {
             } else {
                 grid(theta, theta + 3.0, 0.5)
             },
+            control: Control::none(),
         })
     }
 
@@ -147,6 +154,7 @@ impl ReproduceSettings {
             ablation: sweep_settings(vec![34.0, 35.0], 35.0, 5.0, Direction::Both),
             literal_march: sweep_settings(vec![35.0], 20.0, 5.0, Direction::Up),
             root_angles: vec![0.5, 1.5],
+            control: Control::none(),
         }
     }
 }
@@ -227,6 +235,9 @@ pub enum ReproduceError {
     Model(#[from] crate::model::ModelError),
     #[error("default speed ranges: {0}")]
     Speeds(#[from] SpeedsError),
+    /// Stopped through its [`Control`] (issue 12).
+    #[error("{0}")]
+    Cancelled(#[from] Cancelled),
 }
 
 /// The paper's literal stall model: the deficit moment at the quarter chord (spec §4.4).
@@ -242,6 +253,7 @@ fn root_angle_point(case: &Case, deg: f64, settings: &ReproduceSettings) -> Root
     let hb = ClassicalSettings {
         speed_range: settings.hb_range,
         flutter_speeds: Some(settings.flutter_speeds.clone()),
+        control: settings.control.quiet(),
         ..settings.hb.clone()
     };
     let branch = Wing::new(&c)
@@ -276,16 +288,42 @@ pub fn reproduce(
 ) -> Result<Reproduction, ReproduceError> {
     let case = wing.case();
     let applies = Applies::to(case);
+    // The parts run in parallel, so progress counts finished parts; each part gets the
+    // cancel flag only.
+    let control = settings.control.quiet();
+    let parts = 3
+        + 2 * usize::from(applies.lco)
+        + usize::from(applies.ablation)
+        + 2 * usize::from(applies.literal);
+    let finished = std::sync::atomic::AtomicUsize::new(0);
+    let progress = |what: &str| {
+        let done = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        settings.control.progress(done, parts, what);
+        progress(what);
+    };
     let hb_settings = ClassicalSettings {
         speed_range: settings.hb_range,
         flutter_speeds: Some(settings.flutter_speeds.clone()),
+        control: control.clone(),
         ..settings.hb.clone()
     };
     let (frequency_domain, time_domain) = rayon::join(
         || -> Result<_, ReproduceError> {
-            let st = statics::sweep(wing, &settings.static_speeds, &StaticSettings::default())?;
+            let st = statics::sweep_with(
+                wing,
+                &settings.static_speeds,
+                &StaticSettings::default(),
+                &control,
+            )?;
             progress("static response done");
-            let fl = flutter::sweep(wing, &settings.flutter_speeds, &FlutterSettings::default())?;
+            let fl = flutter::sweep(
+                wing,
+                &settings.flutter_speeds,
+                &FlutterSettings {
+                    control: control.clone(),
+                    ..FlutterSettings::default()
+                },
+            )?;
             progress("flutter sweep done");
             let (hb, hb_err) = if applies.lco {
                 let hb = classical_branch(wing, &hb_settings)?;
@@ -321,22 +359,30 @@ pub fn reproduce(
         },
         || -> Result<_, ReproduceError> {
             let (march, rest) = rayon::join(
-                || sweep::run(wing, &settings.march, None, false, &|_| {}),
+                || sweep::run_with(wing, &settings.march, None, false, &|_| {}, &control),
                 || {
                     rayon::join(
                         || {
                             applies.ablation.then(|| {
-                                sweep::ablation(wing, &settings.ablation, None, false, &|_, _| {})
+                                sweep::ablation(
+                                    wing,
+                                    &settings.ablation,
+                                    None,
+                                    false,
+                                    &|_, _| {},
+                                    &control,
+                                )
                             })
                         },
                         || {
                             applies.literal.then(|| {
-                                sweep::run(
+                                sweep::run_with(
                                     &Wing::new(&literal(case))?,
                                     &settings.literal_march,
                                     None,
                                     false,
                                     &|_| {},
+                                    &control,
                                 )
                             })
                         },
@@ -359,6 +405,9 @@ pub fn reproduce(
     );
     let (statics, flutter, hb, hb_error, lit_hb, root_angle) = frequency_domain?;
     let (march, ablation, lit_march) = time_domain?;
+    // Parts that record their failure as a note (the literal HB, the root angles) would
+    // hold "cancelled" as a result.
+    control.check()?;
     let literal = match (lit_hb, lit_march) {
         (Some((hb, hb_error)), Some(march)) => Some(LiteralModel {
             hb,

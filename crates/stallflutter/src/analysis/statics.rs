@@ -6,6 +6,7 @@
 //! bracketed by bisection to `fold_tol` and reported, and the sweep ends cleanly there.
 
 use crate::analysis::modes::{self, ModesSettings};
+use crate::control::{Cancelled, Control};
 use crate::model::{Model, ModelError, Wing};
 use crate::nl::{newton, NewtonError, NewtonSettings};
 use faer::Mat;
@@ -101,6 +102,9 @@ pub enum StaticError {
     Newton { speed: f64, source: NewtonError },
     #[error("the static branch ends in a fold at U = {fold:.4} m/s, below the requested {speed:.4} m/s (limit of the second-order beam theory, spec §3.1)")]
     Fold { speed: f64, fold: f64 },
+    /// Stopped through its [`Control`] (issue 12).
+    #[error("{0}")]
+    Cancelled(#[from] Cancelled),
 }
 
 /// Newton on the static residual at the model's speed, from `x` (updated in place).
@@ -236,9 +240,21 @@ pub fn sweep(
     speeds: &[f64],
     settings: &StaticSettings,
 ) -> Result<StaticResult, StaticError> {
+    sweep_with(wing, speeds, settings, &Control::none())
+}
+
+/// [`sweep`] under `control`: checked and reported (`"static"`) per speed.
+pub fn sweep_with(
+    wing: &Arc<Wing>,
+    speeds: &[f64],
+    settings: &StaticSettings,
+    control: &Control,
+) -> Result<StaticResult, StaticError> {
     let mut tracker = StaticTracker::new(wing, settings)?;
     let mut points = Vec::new();
-    for &u in speeds {
+    for (i, &u) in speeds.iter().enumerate() {
+        control.check()?;
+        control.progress(i, speeds.len(), "static");
         if !tracker.advance_to(u)? {
             break;
         }

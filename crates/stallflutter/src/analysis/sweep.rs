@@ -8,6 +8,7 @@
 use crate::analysis::statics::{self, StaticError, StaticSettings};
 use crate::analysis::time_march::{self, MarchError, MarchRecord, MarchSettings, Response};
 use crate::case::{Case, Nonlinearity, StallModel};
+use crate::control::{Cancelled, Control};
 use crate::model::{Model, ModelError, Wing};
 use crate::output::{OutputError, RecordLog};
 use serde::{Deserialize, Serialize};
@@ -117,6 +118,9 @@ pub enum SweepError {
     Speeds,
     #[error("the duration of a time history must be positive and finite, not {0} s")]
     Duration(f64),
+    /// Stopped through its [`Control`] (issue 12).
+    #[error("{0}")]
+    Cancelled(#[from] Cancelled),
 }
 
 /// The start of every run at one speed (spec §6.5): the static equilibrium at the model's
@@ -151,6 +155,7 @@ pub fn history(
     duration: f64,
     march: &MarchSettings,
     statics: &StaticSettings,
+    control: &Control,
 ) -> Result<History, SweepError> {
     if !(duration > 0.0 && duration.is_finite()) {
         return Err(SweepError::Duration(duration));
@@ -161,7 +166,9 @@ pub fn history(
         ..march.clone()
     };
     let y = start_state(model, &march, statics)?;
-    let run = time_march::run(model, &y, &march, |_| {})?;
+    let run = time_march::run_with(model, &y, &march, control, |t| {
+        control.progress((t / duration * 100.0) as usize, 100, "march")
+    })?;
     let record = MarchRecord {
         y_end: Vec::new(),
         ..time_march::record(model.speed(), &run, &march)
@@ -267,6 +274,20 @@ pub fn run(
     resume: bool,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<SweepResult, SweepError> {
+    run_with(wing, settings, log_dir, resume, progress, &Control::none())
+}
+
+/// [`run`] under `control`: checked at every integrator step, reported (`"march"`, per
+/// speed). A cancelled sweep keeps the records it logged (a later `resume` continues from
+/// them) and returns [`SweepError::Cancelled`].
+pub fn run_with(
+    wing: &Arc<Wing>,
+    settings: &SweepSettings,
+    log_dir: Option<&Path>,
+    resume: bool,
+    progress: &(dyn Fn(Progress) + Sync),
+    control: &Control,
+) -> Result<SweepResult, SweepError> {
     let speeds = &settings.speeds;
     if speeds.is_empty() || speeds[0] <= 0.0 || speeds.windows(2).any(|w| w[1] <= w[0]) {
         return Err(SweepError::Speeds);
@@ -347,8 +368,10 @@ pub fn run(
     };
     let step =
         |dir: Direction, speed: f64, y0: &[f64], done: usize| -> Result<MarchRecord, SweepError> {
+            control.check()?;
+            control.progress(done, total, "march");
             let m = Model::new(wing, speed)?;
-            let run = time_march::run(&m, y0, &settings.march, |t| {
+            let run = time_march::run_with(&m, y0, &settings.march, control, |t| {
                 progress(Progress {
                     direction: dir,
                     speed,
@@ -496,6 +519,7 @@ pub fn ablation(
     log_dir: Option<&Path>,
     resume: bool,
     progress: &(dyn Fn(Ablation, Progress) + Sync),
+    control: &Control,
 ) -> Result<Vec<AblationRow>, SweepError> {
     use rayon::prelude::*;
     Ablation::ALL
@@ -503,9 +527,16 @@ pub fn ablation(
         .map(|&a| {
             let variant = Wing::new(&a.apply(wing.case()))?;
             let dir = log_dir.map(|d| d.join(a.slug()));
-            let result = run(&variant, settings, dir.as_deref(), resume, &|p| {
-                progress(a, p)
-            })?;
+            // The three sweeps run in parallel: their counts are per configuration, so only
+            // the cancel flag is shared.
+            let result = run_with(
+                &variant,
+                settings,
+                dir.as_deref(),
+                resume,
+                &|p| progress(a, p),
+                &control.quiet(),
+            )?;
             Ok(AblationRow {
                 configuration: a,
                 description: a.name().into(),

@@ -163,6 +163,9 @@ pub enum MarchError {
         speed: f64,
         source: OdeError,
     },
+    /// Stopped through its [`crate::control::Control`] (issue 12).
+    #[error("{0}")]
+    Cancelled(#[from] crate::control::Cancelled),
 }
 
 /// Why a run was declared diverged.
@@ -393,6 +396,24 @@ pub fn run(
     model: &Model,
     y0: &[f64],
     settings: &MarchSettings,
+    progress: impl FnMut(f64),
+) -> Result<Run, MarchError> {
+    run_with(
+        model,
+        y0,
+        settings,
+        &crate::control::Control::none(),
+        progress,
+    )
+}
+
+/// [`run`] under `control`: its cancel flag is checked after every integrator step (a step
+/// is well below a millisecond), and a cancelled run returns [`MarchError::Cancelled`].
+pub fn run_with(
+    model: &Model,
+    y0: &[f64],
+    settings: &MarchSettings,
+    control: &crate::control::Control,
     mut progress: impl FnMut(f64),
 ) -> Result<Run, MarchError> {
     if y0.len() != model.dim() {
@@ -452,6 +473,7 @@ pub fn run(
     // The observer's own scratch (the system's is borrowed by the integrator).
     let mut observer_ws = model.workspace();
     let mut last_progress = 0.0;
+    let mut cancelled = false;
     let mut solver = Dopri5::new(model.dim());
     let ode = settings.ode_settings(model);
     let result = solver.integrate(&mut sys, 0.0, &mut y, t_end, &ode, |step| {
@@ -495,6 +517,10 @@ pub fn run(
             });
             return Control::Stop;
         }
+        if control.is_cancelled() {
+            cancelled = true;
+            return Control::Stop;
+        }
         if step.t - last_progress > 0.25 {
             progress(step.t);
             last_progress = step.t;
@@ -513,6 +539,9 @@ pub fn run(
         }
         Control::Continue
     });
+    if cancelled {
+        return Err(crate::control::Cancelled.into());
+    }
     let stats = match result {
         Ok(s) => s,
         Err(OdeError::NonFinite { t }) => {

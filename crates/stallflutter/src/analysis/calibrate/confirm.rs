@@ -33,6 +33,7 @@ pub fn confirmation(
     settings: &Settings,
     cs: &ConfirmSettings,
     targets: &[Target],
+    control: &crate::control::Control,
 ) -> Result<Confirmation, CalibrationError> {
     let case = apply(base, settings)?;
     let paper = crate::reference::paper().time_marching;
@@ -48,14 +49,20 @@ pub fn confirmation(
         speeds: cs.speeds.clone(),
         direction: sweep::Direction::Both,
     };
-    let rows: Vec<sweep::AblationRow> =
-        sweep::ablation(&Wing::new(&case)?, &sweep_settings, None, false, &|_, _| {})?
-            .into_iter()
-            .map(|r| sweep::AblationRow {
-                result: r.result.without_states(),
-                ..r
-            })
-            .collect();
+    let rows: Vec<sweep::AblationRow> = sweep::ablation(
+        &Wing::new(&case)?,
+        &sweep_settings,
+        None,
+        false,
+        &|_, _| {},
+        control,
+    )?
+    .into_iter()
+    .map(|r| sweep::AblationRow {
+        result: r.result.without_states(),
+        ..r
+    })
+    .collect();
     let row = |a: Ablation| {
         rows.iter()
             .find(|r| r.configuration == a)

@@ -65,6 +65,9 @@ pub enum CalibrationError {
     Settings(String),
     #[error("no candidate could be evaluated; first failure: {0}")]
     NoCandidate(String),
+    /// Stopped through its [`crate::control::Control`] (issue 12).
+    #[error("{0}")]
+    Cancelled(#[from] crate::control::Cancelled),
 }
 
 // ------------------------------------------------------------------ optimiser
@@ -168,6 +171,11 @@ pub struct CalibrationSettings {
     /// marching, the sweep step).
     pub tie_tolerance: f64,
     pub confirm: Option<ConfirmSettings>,
+    /// Cancel flag and progress (`"calibrate"`, per evaluated candidate of the grid) of the
+    /// run (issue 12), checked before every candidate; not a setting of the fit, so not
+    /// serialised.
+    #[serde(skip)]
+    pub control: crate::control::Control,
 }
 
 /// Bounds of spec §9 turned into parameter boxes for a lift-curve slope `a0` (1/rad).
@@ -268,6 +276,7 @@ impl Default for CalibrationSettings {
             sensitivity_step: 0.05,
             tie_tolerance: 1.0,
             confirm: Some(ConfirmSettings::default()),
+            control: crate::control::Control::none(),
         }
     }
 }
@@ -465,8 +474,35 @@ pub fn calibrate(
     let ms = &settings.measure;
     let cache: StructuralCache = Mutex::new(HashMap::new());
     let log: Mutex<Vec<Evaluated>> = Mutex::new(Vec::new());
+    let control = &settings.control;
+    let evaluated = std::sync::atomic::AtomicUsize::new(0);
+    let grid_size = settings
+        .choices
+        .iter()
+        .map(|c| c.options.len())
+        .product::<usize>()
+        * params
+            .iter()
+            .map(|p| p.grid.len().max(1))
+            .product::<usize>();
     let eval = |s: &Settings, stage: &str| -> Evaluated {
+        if control.is_cancelled() {
+            // Not measured, not logged: the run ends with `Cancelled` at the next stage.
+            return Evaluated {
+                stage: stage.into(),
+                settings: s.clone(),
+                objective: FAILED_OBJECTIVE,
+                residuals: Vec::new(),
+                measures: None,
+                error: Some(crate::control::Cancelled.to_string()),
+                physical_violations: Vec::new(),
+            };
+        }
         let e = evaluate(base, s, targets, ms, Some(&cache), stage);
+        let done = evaluated.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        // The grid's size is known; the pattern search's and the sensitivities' are not, so
+        // the total grows with the count past the grid.
+        control.progress(done, grid_size.max(done), "calibrate");
         if let Ok(mut l) = log.lock() {
             l.push(e.clone());
         }
@@ -508,6 +544,7 @@ pub fn calibrate(
             (*c, x.clone(), e)
         })
         .collect();
+    control.check()?;
     if graded.iter().all(|g| g.2.measures.is_none()) {
         let first = graded
             .first()
@@ -553,6 +590,7 @@ pub fn calibrate(
         ));
     }
 
+    control.check()?;
     let pick = |physical: bool| -> Option<Evaluated> {
         let l = log.lock().ok()?;
         l.iter()
@@ -638,10 +676,11 @@ pub fn calibrate(
         }
     }
 
+    control.check()?;
     // Stage 3: time-marching confirmation.
     let confirm = |e: &Evaluated| -> Result<Option<Confirmation>, CalibrationError> {
         match &settings.confirm {
-            Some(cs) => Ok(Some(confirmation(base, &e.settings, cs, targets)?)),
+            Some(cs) => Ok(Some(confirmation(base, &e.settings, cs, targets, control)?)),
             None => Ok(None),
         }
     };
@@ -650,6 +689,7 @@ pub fn calibrate(
         Some(p) if p.settings != best.settings => confirm(p)?,
         _ => None,
     };
+    control.check()?;
     let verdicts = verdicts(targets, &best, confirmation.as_ref());
 
     let parameters = params
