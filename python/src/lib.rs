@@ -3,10 +3,10 @@
 //! as the same JSON text the CLI prints (`api::Output::to_json`), so `.to_dict()` equals
 //! `--json` by construction. The typed Python classes live in the pure-Python package.
 //!
-//! Every analysis runs on its own thread while the calling thread waits with the GIL
-//! released, waking every 50 ms to run the Python signal handlers (Ctrl-C) and the progress
-//! callback. The library has no cancellation hook, so an interrupted analysis's thread is left
-//! to finish in the background; its result is dropped.
+//! Every analysis runs on its own thread under a `stallflutter::api::Control` while the
+//! calling thread waits with the GIL released, waking every 50 ms to run the Python signal
+//! handlers (Ctrl-C) and the progress callback. Ctrl-C sets the control's cancel flag; the
+//! analysis stops at its next check and the call then raises KeyboardInterrupt.
 
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -15,8 +15,9 @@ use pyo3::types::PyDict;
 use stallflutter::api::{self, Analysis, RunError};
 use stallflutter::case::{self, Case, CaseError};
 use stallflutter::study::{self, Study, StudyError};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{mpsc, Arc};
+use stallflutter::api::Control;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc, Mutex};
 use std::time::Duration;
 
 fn errors_module(py: Python<'_>) -> PyResult<Bound<'_, PyModule>> {
@@ -139,39 +140,49 @@ fn builtin_cases() -> Vec<&'static str> {
     case::builtin_cases().iter().map(|(n, _)| *n).collect()
 }
 
-/// Run `work` on its own thread; wait with the GIL released, polling for signals (Ctrl-C) and
-/// reporting progress (done, total) to `progress` as it changes.
+/// How long an interrupted call waits for the analysis to see its cancel flag before it
+/// raises anyway (every long analysis checks the flag at least once per speed, step or
+/// candidate, so this is a bound for the rare long step, not the usual wait).
+const STOP_WAIT: Duration = Duration::from_secs(5);
+
+/// Run `work` on its own thread under a [`Control`]; wait with the GIL released, waking every
+/// 50 ms to run the Python signal handlers and to report progress `(done, total, label)` to
+/// `progress` as it changes. When a signal handler raises (Ctrl-C: KeyboardInterrupt), the
+/// cancel flag is set, the analysis stops at its next check (its `Cancelled` error is
+/// dropped), and then the handler's exception is raised: nothing keeps running behind it.
 fn supervised<T: Send + 'static>(
     py: Python<'_>,
     progress: Option<&Bound<'_, PyAny>>,
-    work: impl FnOnce(&(dyn Fn(usize, usize) + Sync)) -> T + Send + 'static,
+    work: impl FnOnce(&Control) -> T + Send + 'static,
 ) -> PyResult<T> {
-    let state = Arc::new((AtomicUsize::new(0), AtomicUsize::new(0)));
+    let flag = Arc::new(AtomicBool::new(false));
+    let state = Arc::new(Mutex::new((0usize, 0usize, String::new())));
     let shared = state.clone();
+    let mut control = Control::with_flag(flag.clone());
+    if progress.is_some() {
+        control = control.with_progress(Arc::new(move |done: usize, total: usize, label: &str| {
+            if let Ok(mut s) = shared.lock() {
+                *s = (done, total, label.to_string());
+            }
+        }));
+    }
     let (tx, rx) = mpsc::channel();
     std::thread::Builder::new()
         .name("stallflutter-analysis".into())
         .spawn(move || {
-            let report = |done: usize, total: usize| {
-                shared.1.store(total, Ordering::Relaxed);
-                shared.0.store(done, Ordering::Relaxed);
-            };
-            let _ = tx.send(work(&report));
+            let _ = tx.send(work(&control));
         })
         .map_err(|e| PyRuntimeError::new_err(format!("cannot start the analysis thread: {e}")))?;
-    let mut last = (usize::MAX, usize::MAX);
+    let mut last = (usize::MAX, usize::MAX, String::new());
     let mut rx = rx;
     loop {
         // The receiver moves into the detached closure and back (it is Send, not Sync).
         let (got, back) = py.detach(move || (rx.recv_timeout(Duration::from_millis(50)), rx));
         rx = back;
-        let now = (
-            state.0.load(Ordering::Relaxed),
-            state.1.load(Ordering::Relaxed),
-        );
         if let Some(cb) = progress {
+            let now = state.lock().map(|s| s.clone()).unwrap_or_default();
             if now != last && now.1 > 0 {
-                cb.call1(now)?;
+                cb.call1((now.0, now.1, now.2.as_str()))?;
                 last = now;
             }
         }
@@ -184,7 +195,12 @@ fn supervised<T: Send + 'static>(
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
         }
-        py.check_signals()?;
+        if let Err(interrupt) = py.check_signals() {
+            flag.store(true, Ordering::Relaxed);
+            // Wait (GIL released) for the analysis to stop; its result is dropped.
+            let _ = py.detach(move || rx.recv_timeout(STOP_WAIT));
+            return Err(interrupt);
+        }
     }
 }
 
@@ -209,7 +225,7 @@ fn run(
     let analysis = Analysis::from_parts(name, settings_table(py, settings_json)?)
         .map_err(|e| setting_error(py, &e))?;
     analysis.check().map_err(|e| setting_error(py, &e))?;
-    let out = supervised(py, progress.as_ref(), move |p| analysis.run(&case, p))?;
+    let out = supervised(py, progress.as_ref(), move |c| analysis.run(&case, c))?;
     out.map(|o| o.to_json()).map_err(|e| run_error(py, &e))
 }
 
@@ -239,8 +255,8 @@ fn history<'py>(
     if args.speed.is_none() {
         return Err(PyValueError::new_err("history needs a speed"));
     }
-    let out = supervised(py, progress.as_ref(), move |_| {
-        api::run_march(&case, &args, None, false, &|_| {})
+    let out = supervised(py, progress.as_ref(), move |c| {
+        api::run_march(&case, &args, None, false, &|_| {}, c)
     })?
     .map_err(|e| run_error(py, &e))?;
     let json = api::Output::March(out.clone()).to_json();
@@ -277,22 +293,19 @@ fn reproduce(
     quick: bool,
     progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<Vec<(String, String, String, String)>> {
-    use stallflutter::analysis::reproduce as rp;
     let case = resolve(py, case_toml, Vec::new())?;
-    let res = supervised(py, progress.as_ref(), move |_| {
-        let settings = rp::ReproduceSettings::for_case(&case, quick).map_err(|e| e.to_string())?;
-        let wing = stallflutter::model::Wing::new(&case).map_err(|e| e.to_string())?;
-        let r = rp::reproduce(&wing, &settings, &|_| {}).map_err(|e| e.to_string())?;
+    let res = supervised(py, progress.as_ref(), move |c| {
+        let r = api::run_reproduce(&case, quick, &|_| {}, c)?;
         let table = stallflutter::report::write(&out, &r, stallflutter::report::DEVIATIONS_HTML)
-            .map_err(|e| e.to_string())?;
-        Ok::<_, String>(
-            table
-                .into_iter()
+            .map_err(|e| e.to_string());
+        Ok::<_, RunError>(table.map(|t| {
+            t.into_iter()
                 .map(|c| (c.quantity, c.paper, c.ours, c.difference))
-                .collect(),
-        )
+                .collect()
+        }))
     })?;
-    res.map_err(|e| raise(py, "SolverError", (e, None::<f64>, None::<f64>)))
+    res.map_err(|e| run_error(py, &e))?
+        .map_err(|e| raise(py, "SolverError", (e, None::<f64>, None::<f64>)))
 }
 
 /// The calibration of the unknown data (spec §9); returns calibration.json's text.
@@ -304,20 +317,12 @@ fn calibrate(
     quick: bool,
     progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<String> {
-    use stallflutter::analysis::calibrate as cal;
     let case = resolve(py, case_toml, Vec::new())?;
-    let res = supervised(py, progress.as_ref(), move |_| {
-        let settings = if quick {
-            cal::CalibrationSettings::quick()
-        } else {
-            cal::CalibrationSettings::default()
-        };
-        stallflutter::model::Wing::new(&case)
-            .map_err(|e| e.to_string())
-            .and_then(|wing| cal::calibrate(&wing, &settings).map_err(|e| e.to_string()))
+    let res = supervised(py, progress.as_ref(), move |c| {
+        api::run_calibrate(&case, quick, c)
             .map(|r| serde_json::to_string_pretty(&r).expect("serialises"))
     })?;
-    res.map_err(|e| raise(py, "SolverError", (e, None::<f64>, None::<f64>)))
+    res.map_err(|e| run_error(py, &e))
 }
 
 // ---------------------------------------------------------------- studies
@@ -383,9 +388,7 @@ fn study_run_point(py: Python<'_>, json: &str, index: usize) -> PyResult<String>
             s.len()
         )));
     }
-    let r = supervised(py, None, move |_| {
-        s.run_point(index, &|_, _| {}).map(|p| p.to_json())
-    })?;
+    let r = supervised(py, None, move |c| s.run_point(index, c).map(|p| p.to_json()))?;
     r.map_err(|e| study_error(py, &e))
 }
 

@@ -1,0 +1,159 @@
+//! Cancellation and progress of long analyses (issue 12): a cancel flag set while an
+//! analysis runs stops it at its next check with a `Cancelled` error, and no work is
+//! reported after the check that saw it.
+
+use stallflutter::api::{self, Control};
+use stallflutter::case::Case;
+use stallflutter::study::{self, Study, StudyError};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// A control that sets its own flag once `stop_at` reports of `label` have arrived, and
+/// records every report.
+fn cancelling_at(
+    label: &'static str,
+    stop_at: usize,
+) -> (
+    Control,
+    Arc<Mutex<Vec<(usize, usize, String)>>>,
+    Arc<AtomicBool>,
+) {
+    let flag = Arc::new(AtomicBool::new(false));
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let (f, s) = (flag.clone(), seen.clone());
+    let count = AtomicUsize::new(0);
+    let control = Control::with_flag(flag.clone()).with_progress(Arc::new(
+        move |done: usize, total: usize, what: &str| {
+            s.lock().unwrap().push((done, total, what.to_string()));
+            if what == label && count.fetch_add(1, Ordering::SeqCst) + 1 >= stop_at {
+                f.store(true, Ordering::SeqCst);
+            }
+        },
+    ));
+    (control, seen, flag)
+}
+
+#[test]
+fn a_cancelled_flutter_sweep_stops_at_the_next_speed() {
+    let case = Case::tang_dowell();
+    let (control, seen, _) = cancelling_at("flutter", 3);
+    let args = api::FlutterArgs {
+        speeds: Some("1:40:1".into()),
+    };
+    let e = api::run_flutter(&case, &args, &control).unwrap_err();
+    assert!(e.is_cancelled(), "{e}");
+    // The check before each speed saw the flag set by the third report: no fourth speed.
+    let seen = seen.lock().unwrap();
+    assert_eq!(seen.len(), 3, "{seen:?}");
+    assert_eq!(seen[2].1, 40, "total is the number of speeds");
+    // Uncancelled, the same sweep reports every speed once.
+    let (all, reports, _) = cancelling_at("none", usize::MAX);
+    api::run_flutter(&case, &args, &all).unwrap();
+    assert_eq!(reports.lock().unwrap().len(), 40);
+}
+
+#[test]
+fn a_cancelled_static_sweep_stops_at_the_next_speed() {
+    let (control, seen, _) = cancelling_at("static", 2);
+    let e = api::run_static(
+        &Case::tang_dowell(),
+        &api::StaticArgs {
+            speeds: Some("1:30:1".into()),
+        },
+        &control,
+    )
+    .unwrap_err();
+    assert!(e.is_cancelled(), "{e}");
+    assert_eq!(seen.lock().unwrap().len(), 2);
+}
+
+#[test]
+fn a_cancelled_hb_branch_stops_within_a_step_of_the_flag() {
+    let (control, seen, _) = cancelling_at("hb", 5);
+    let e = api::run_hb(
+        &Case::tang_dowell(),
+        &api::HbArgs {
+            speeds: Some("30:37".into()),
+            ..Default::default()
+        },
+        &control,
+    )
+    .unwrap_err();
+    assert!(e.is_cancelled(), "{e}");
+    // The observer breaks at the event after the flag: no further point is reported.
+    let hb_reports = seen.lock().unwrap().iter().filter(|r| r.2 == "hb").count();
+    assert_eq!(hb_reports, 5);
+}
+
+#[test]
+fn a_march_sweep_cancelled_from_another_thread_returns_within_a_fraction_of_a_speed() {
+    // Each speed integrates 40 s of wing response (seconds of work): the flag is checked at
+    // every integrator step, so the sweep stops long before the speed is done.
+    let flag = Arc::new(AtomicBool::new(false));
+    let control = Control::with_flag(flag.clone());
+    let args = api::MarchArgs {
+        speeds: Some("33:35:1".into()),
+        settle: 20.0,
+        sample: 20.0,
+        ..Default::default()
+    };
+    let setter = {
+        let flag = flag.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(300));
+            flag.store(true, Ordering::SeqCst);
+            Instant::now()
+        })
+    };
+    let e =
+        api::run_march(&Case::tang_dowell(), &args, None, false, &|_| {}, &control).unwrap_err();
+    let returned = Instant::now();
+    let set = setter.join().unwrap();
+    assert!(e.is_cancelled(), "{e}");
+    let latency = returned.saturating_duration_since(set);
+    assert!(latency < Duration::from_millis(200), "{latency:?}");
+}
+
+#[test]
+fn a_cancelled_study_keeps_its_finished_points_and_the_next_run_computes_the_rest() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = r#"
+case = "tang-dowell"
+analysis = "flutter"
+[settings]
+speeds = "30:36:1"
+[grid]
+"damping.torsion" = [0.004, 0.0045, 0.005, 0.0055]
+"#;
+    let s = Study::from_table(
+        "test",
+        toml::from_str(text).unwrap(),
+        std::path::Path::new("."),
+    )
+    .unwrap();
+    let (control, _, _) = cancelling_at("study", 2); // the 0-of-4 report, then the first point
+    let out = dir.path().join("s");
+    let e = study::run(&s, &out, &control).unwrap_err();
+    assert!(matches!(e, StudyError::Cancelled(_)), "{e}");
+    assert!(!out.join("results.csv").exists());
+    let written = std::fs::read_dir(out.join("points")).unwrap().count();
+    assert!((1..4).contains(&written), "{written} point files");
+    // No point was recorded as failed by the cancellation: the rest is computed now.
+    let summary = study::run(&s, &out, &Control::none()).unwrap();
+    assert_eq!(summary.computed, 4 - written);
+    assert_eq!(summary.failed, 0);
+}
+
+#[test]
+fn a_cancelled_calibration_returns_cancelled_not_a_best_candidate() {
+    let (control, seen, _) = cancelling_at("calibrate", 1);
+    let e = api::run_calibrate(&Case::tang_dowell(), true, &control).unwrap_err();
+    assert!(e.is_cancelled(), "{e}");
+    // Candidates already running finish (one per rayon worker); none starts after the flag.
+    let n = seen.lock().unwrap().len();
+    assert!(
+        n <= rayon::current_num_threads(),
+        "{n} candidates evaluated"
+    );
+}
