@@ -12,10 +12,10 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use stallflutter::api::Control;
 use stallflutter::api::{self, Analysis, RunError};
 use stallflutter::case::{self, Case, CaseError};
 use stallflutter::study::{self, Study, StudyError};
-use stallflutter::api::Control;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::Duration;
@@ -388,7 +388,9 @@ fn study_run_point(py: Python<'_>, json: &str, index: usize) -> PyResult<String>
             s.len()
         )));
     }
-    let r = supervised(py, None, move |c| s.run_point(index, c).map(|p| p.to_json()))?;
+    let r = supervised(py, None, move |c| {
+        s.run_point(index, c).map(|p| p.to_json())
+    })?;
     r.map_err(|e| study_error(py, &e))
 }
 

@@ -11,9 +11,11 @@ this package parses, calls and converts. Each result's ``.to_dict()`` is the obj
 >>> round(f.flutter_speed_m_s, 1)                      # doctest: +SKIP
 34.2
 
-Every analysis releases the GIL while it runs and stops on Ctrl-C (KeyboardInterrupt) within
-a fraction of a second. Parameter studies (``Study``) run on Dask: ``pip install
-stallflutter[study]``.
+Every analysis releases the GIL while it runs; Ctrl-C stops it (the Rust computation
+itself, not only the wait) within a fraction of a second and raises KeyboardInterrupt. Long
+analyses show a tqdm bar when tqdm is installed (``progress=False`` hides it; a callable
+``progress(done, total)`` receives the counts). Parameter studies (``Study``) run on Dask:
+``pip install stallflutter[study]``.
 """
 
 from __future__ import annotations
@@ -193,11 +195,14 @@ def _range(value: Any, flag: str, three: bool) -> str | None:
     return ":".join(repr(p) for p in parts)
 
 
-def _progress(progress: Progress, desc: str) -> tuple[Callable[[int, int], Any] | None, Any]:
-    """A (done, total) callback: the user's, a tqdm bar (when tqdm is installed), or none."""
+def _progress(progress: Progress, desc: str) -> tuple[Callable[[int, int, str], Any] | None, Any]:
+    """The native (done, total, label) callback for ``progress``: the user's ``(done, total)``
+    callable, a tqdm bar (``None`` or ``True``, when tqdm is installed), or nothing
+    (``False``)."""
     if callable(progress):
-        return progress, None
-    if progress is False or progress is None:
+        user = progress
+        return (lambda done, total, label: user(done, total)), None
+    if progress is False:
         return None, None
     try:
         from tqdm.auto import tqdm
@@ -205,7 +210,9 @@ def _progress(progress: Progress, desc: str) -> tuple[Callable[[int, int], Any] 
         return None, None
     bar = tqdm(desc=desc, total=None, leave=False)
 
-    def update(done: int, total: int) -> None:
+    def update(done: int, total: int, label: str) -> None:
+        if label and bar.desc != label:
+            bar.set_description_str(label, refresh=False)
         if bar.total != total:
             bar.total = total
         bar.n = done
@@ -214,60 +221,80 @@ def _progress(progress: Progress, desc: str) -> tuple[Callable[[int, int], Any] 
     return update, bar
 
 
-def _run(name: str, case: CaseLike, settings: dict[str, Any], progress: Progress = False) -> dict:
-    callback, bar = _progress(progress, name)
+def _call(native: Callable[..., Any], progress: Progress, desc: str, *args: Any) -> Any:
+    """``native(*args, callback)`` with the progress callback (or bar) of ``progress``."""
+    callback, bar = _progress(progress, desc)
     try:
-        text = _native.run(name, _case(case).to_toml(),
-                           json.dumps({k: v for k, v in settings.items() if v is not None}),
-                           callback)
+        return native(*args, callback)
     finally:
         if bar is not None:
             bar.close()
+
+
+def _run(name: str, case: CaseLike, settings: dict[str, Any], progress: Progress = None) -> dict:
+    text = _call(_native.run, progress, name, name, _case(case).to_toml(),
+                 json.dumps({k: v for k, v in settings.items() if v is not None}))
     return json.loads(text)
 
 
-def modes(case: CaseLike) -> ModesResult:
-    """Gravity equilibrium at U = 0 and natural modes about it (``stallflutter modes --json``)."""
-    return ModesResult(_run("modes", case, {}))
+_PROGRESS_DOC = """
+
+    ``progress``: ``None`` (default) shows a tqdm bar when tqdm is installed, ``False``
+    shows nothing, a callable ``progress(done, total)`` receives the counts instead (speeds,
+    continuation points, candidates or parts; ``total`` may grow). Ctrl-C stops the
+    analysis within a fraction of a second and raises ``KeyboardInterrupt``."""
 
 
-def static(case: CaseLike, speeds: Sequence[float] | str | None = None) -> StaticResult:
+def modes(case: CaseLike, progress: Progress = False) -> ModesResult:
+    """Gravity equilibrium at U = 0 and natural modes about it (``stallflutter modes --json``).
+    Fast, so no bar by default."""
+    return ModesResult(_run("modes", case, {}, progress))
+
+
+def static(case: CaseLike, speeds: Sequence[float] | str | None = None,
+           progress: Progress = None) -> StaticResult:
     """Static aeroelastic branch over ``speeds = (start, stop, step)`` m/s (default: the case's
-    ``analysis.static_speeds``, else derived from the flutter search)."""
-    return StaticResult(_run("static", case, {"speeds": _range(speeds, "speeds", True)}))
+    ``analysis.static_speeds``, else derived from the flutter search; spec §6.1)."""
+    return StaticResult(_run("static", case, {"speeds": _range(speeds, "speeds", True)},
+                             progress))
 
 
-def flutter(case: CaseLike, speeds: Sequence[float] | str | None = None) -> FlutterResult:
+def flutter(case: CaseLike, speeds: Sequence[float] | str | None = None,
+            progress: Progress = None) -> FlutterResult:
     """Linear flutter and divergence over ``speeds = (start, stop, step)`` (default: the case's
     ``analysis.flutter_speeds``, else a search that extends the range until flutter or
-    divergence is found)."""
-    return FlutterResult(_run("flutter", case, {"speeds": _range(speeds, "speeds", True)}))
+    divergence is found; spec §6.2)."""
+    return FlutterResult(_run("flutter", case, {"speeds": _range(speeds, "speeds", True)},
+                              progress))
 
 
 def hb(case: CaseLike, method: str = "classical", harmonics: int | None = None,
-       speeds: Sequence[float] | str | None = None) -> HbResult:
-    """The LCO branch by harmonic balance with continuation and Floquet stability.
+       speeds: Sequence[float] | str | None = None, progress: Progress = None) -> HbResult:
+    """The LCO branch by harmonic balance with continuation and Floquet stability
+    (spec §6.3–§6.4; ``stallflutter hb --json``).
 
-    ``method``: ``"classical"`` (the paper's) or ``"aft"`` (multi-harmonic, ``harmonics`` H;
-    None takes the CLI's default, 3). ``speeds = (start, stop)``: the speeds the branch may
-    visit (default: the case's ``analysis.hb_speeds``, else about the flutter speed).
+    ``method``: ``"classical"`` (the paper's, one harmonic) or ``"aft"`` (multi-harmonic).
+    ``harmonics``: the AFT balance's H; ``None`` (default) means the CLI's default: no
+    ``--harmonics`` flag, which is 3 harmonics with ``method="aft"`` and the one harmonic of
+    the classical balance (a number with ``method="classical"`` is a ``SettingError``).
+    ``speeds = (start, stop)``: the speeds the branch may visit (default: the case's
+    ``analysis.hb_speeds``, else about the flutter speed).
     """
     settings: dict[str, Any] = {"method": method, "speeds": _range(speeds, "speeds", False)}
     if harmonics is not None:
         settings["harmonics"] = int(harmonics)
-    return HbResult(_run("hb", case, settings))
+    return HbResult(_run("hb", case, settings, progress))
 
 
 def march(case: CaseLike, speeds: Sequence[float] | str | None = None, direction: str = "both",
           settle: float = 50.0, sample: float = 50.0, rtol: float | None = None,
           atol_scale: float = 1.0, ablation: bool = False,
-          progress: Progress = True) -> MarchResult | AblationResult:
-    """Time-marching speed sweep up and/or down (LCO hysteresis; default speeds: the
-    case's ``analysis.march_speeds``, else about the flutter speed).
+          progress: Progress = None) -> MarchResult | AblationResult:
+    """Time-marching speed sweep up and/or down (LCO hysteresis, spec §6.5; default speeds:
+    the case's ``analysis.march_speeds``, else about the flutter speed).
 
     With ``ablation=True`` the sweep runs with both nonlinearities, stall only and structural
-    only (spec §6.6) and an :class:`AblationResult` is returned. ``progress``: True shows a
-    tqdm bar (if installed), or a callable ``(done, total)``.
+    only (spec §6.6) and an :class:`AblationResult` is returned.
     """
     settings = {"speeds": _range(speeds, "speeds", True), "direction": direction,
                 "settle": float(settle), "sample": float(sample), "rtol": rtol,
@@ -277,27 +304,39 @@ def march(case: CaseLike, speeds: Sequence[float] | str | None = None, direction
 
 
 def history(case: CaseLike, speed: float, duration: float = 10.0, rtol: float | None = None,
-            atol_scale: float = 1.0) -> History:
+            atol_scale: float = 1.0, progress: Progress = None) -> History:
     """One time history at ``speed`` m/s for ``duration`` s from the perturbed static state
-    (``stallflutter march --speed U --duration T``): signals as NumPy arrays."""
+    (``stallflutter march --speed U --duration T``): signals as NumPy arrays. Progress is in
+    percent of ``duration``."""
     settings = {"speed": float(speed), "duration": float(duration), "rtol": rtol,
                 "atol_scale": float(atol_scale)}
-    text, signals = _native.history(
-        _case(case).to_toml(), json.dumps({k: v for k, v in settings.items() if v is not None}))
+    text, signals = _call(
+        _native.history, progress, "history", _case(case).to_toml(),
+        json.dumps({k: v for k, v in settings.items() if v is not None}))
     return History(json.loads(text), signals)
 
 
-def reproduce(case: CaseLike, out: str | os.PathLike[str], quick: bool = False) -> ReproduceResult:
-    """Everything the paper shows into directory ``out`` (report.html, figures, CSV/JSON)."""
-    rows = _native.reproduce(_case(case).to_toml(), os.fspath(out), bool(quick))
+def reproduce(case: CaseLike, out: str | os.PathLike[str], quick: bool = False,
+              progress: Progress = None) -> ReproduceResult:
+    """Everything the paper shows into directory ``out`` (report.html, figures, CSV/JSON;
+    spec §7). Progress counts the finished parts (static, flutter, HB, marching, ...)."""
+    rows = _call(_native.reproduce, progress, "reproduce", _case(case).to_toml(),
+                 os.fspath(out), bool(quick))
     return ReproduceResult({"out": os.fspath(out), "comparison": [
         {"quantity": q, "paper": p, "stallflutter": o, "difference": d} for q, p, o, d in rows]})
 
 
-def calibrate(case: CaseLike, quick: bool = False) -> CalibrationResult:
+def calibrate(case: CaseLike, quick: bool = False, progress: Progress = None) -> CalibrationResult:
     """Fit of the unknown data to the paper's stated results (spec §9); ``.to_dict()`` is
-    what ``stallflutter calibrate`` writes to calibration.json."""
-    return CalibrationResult(json.loads(_native.calibrate(_case(case).to_toml(), bool(quick))))
+    what ``stallflutter calibrate`` writes to calibration.json. Progress counts evaluated
+    candidates (the grid's count is known; the pattern search's adds to it)."""
+    return CalibrationResult(json.loads(
+        _call(_native.calibrate, progress, "calibrate", _case(case).to_toml(), bool(quick))))
+
+
+for _f in (static, flutter, hb, march, history, reproduce, calibrate):
+    _f.__doc__ = (_f.__doc__ or "") + _PROGRESS_DOC
+del _f
 
 
 from .study import Study  # noqa: E402  (needs only the [study] extras when run)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -9,6 +10,8 @@ import sys
 import textwrap
 import threading
 import time
+
+import pytest
 
 import stallflutter as sf
 
@@ -40,31 +43,81 @@ def test_a_python_thread_keeps_running_during_an_analysis():
     assert len(during) > (end - start) / 0.005 / 3, (len(during), end - start)
 
 
-def test_ctrl_c_interrupts_a_running_analysis():
-    code = textwrap.dedent("""
-        import sys, time
-        import stallflutter as sf
-        print("started", flush=True)
-        t0 = time.perf_counter()
-        try:
-            sf.march(sf.Case.builtin(), speeds=(32, 38, 0.25), progress=False)
-        except KeyboardInterrupt:
-            print(f"interrupted after {time.perf_counter() - t0:.2f}", flush=True)
-            sys.exit(3)
-        print("finished", flush=True)
-    """)
+_INTERRUPTED = textwrap.dedent("""
+    import json, resource, sys, time
+    import stallflutter as sf
+    counts = []
+    call = {call}
+    print("started", flush=True)
+    t0 = time.perf_counter()
+    try:
+        call()
+    except KeyboardInterrupt:
+        print("interrupted", flush=True)
+        # What the process computes after the interrupt: the analysis' own thread must have
+        # stopped, so one second of sleep costs (almost) no CPU time.
+        cpu0 = resource.getrusage(resource.RUSAGE_SELF)
+        n0 = len(counts)
+        time.sleep(1.0)
+        cpu1 = resource.getrusage(resource.RUSAGE_SELF)
+        cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
+        print(json.dumps({{"cpu_after_s": cpu, "reports": n0}}), flush=True)
+        sys.exit(3)
+    print("finished", flush=True)
+""")
+
+LONG_ANALYSES = {
+    # Minutes each at these sizes; the interrupt comes 1.5 s in.
+    "march": "lambda: sf.march(sf.Case.builtin(), speeds=(32, 38, 0.25), "
+             "progress=lambda d, t: counts.append(d))",
+    "flutter": "lambda: sf.flutter(sf.Case.builtin(), speeds=(1, 45, 0.002), "
+               "progress=lambda d, t: counts.append(d))",
+    "calibrate": "lambda: sf.calibrate(sf.Case.builtin(), "
+                 "progress=lambda d, t: counts.append(d))",
+}
+
+
+@pytest.mark.parametrize("name", sorted(LONG_ANALYSES))
+def test_ctrl_c_stops_the_running_analysis_within_a_second(name):
+    code = _INTERRUPTED.format(call=LONG_ANALYSES[name])
     p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     try:
         assert p.stdout.readline().strip() == "started"
-        time.sleep(1.0)  # inside the sweep (minutes long)
+        time.sleep(1.5)  # inside the analysis
         sent = time.perf_counter()
         p.send_signal(signal.SIGINT)
-        rc = p.wait(timeout=10)
+        first = p.stdout.readline()
         took = time.perf_counter() - sent
+        line = p.stdout.readline()
+        rc = p.wait(timeout=20)
     finally:
         if p.poll() is None:
             p.kill()
-    out = p.stdout.read()
-    assert rc == 3, out
-    assert "interrupted" in out
-    assert took < 1.5, took
+    assert rc == 3, first + line + p.stdout.read()
+    assert first.strip() == "interrupted", first
+    report = json.loads(line)
+    # KeyboardInterrupt within a second of the signal, and the Rust side stopped: no CPU
+    # spent after it by a thread left running (a running analysis keeps at least one core
+    # busy: ~1 s of CPU in the second measured; before issue 12's cancel flag it did).
+    assert took < 1.0, (took, report)
+    assert report["cpu_after_s"] < 0.1, report
+    if name != "calibrate":  # its first candidates may not have finished in 1.5 s
+        assert report["reports"] > 0, "the analysis was not running"
+
+
+def test_every_long_analysis_reports_progress_to_a_callable():
+    case = sf.Case.builtin()
+    for name, call in {
+        "static": lambda p: sf.static(case, speeds=(1, 10, 1), progress=p),
+        "flutter": lambda p: sf.flutter(case, speeds=(30, 36, 0.5), progress=p),
+        "hb": lambda p: sf.hb(case, speeds=(30, 37), progress=p),
+        "history": lambda p: sf.history(case, speed=34.0, duration=2.0, progress=p),
+    }.items():
+        seen = []
+        result = call(lambda done, total: seen.append((done, total)))
+        assert seen, name
+        assert all(0 <= d <= t for d, t in seen), (name, seen)
+        if name == "static":
+            # One report per speed before it is solved (10 speeds); the callback sees the
+            # counts when they change, at most every 50 ms.
+            assert seen[-1][1] == len(result.points) == 10, seen

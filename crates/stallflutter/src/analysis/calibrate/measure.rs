@@ -55,6 +55,9 @@ pub struct BranchSettings {
     pub max_tip_twist: f64,
     /// Speeds of the flutter sweep that finds the Hopf point (m/s, ascending).
     pub flutter_speeds: Vec<f64>,
+    /// The calibration's cancel flag (issue 12); not a setting of the measure.
+    #[serde(skip)]
+    pub control: crate::control::Control,
 }
 
 impl Default for BranchSettings {
@@ -70,6 +73,7 @@ impl Default for BranchSettings {
             // saves eigenvalue solves but can lose the torsion branch (linear structure with
             // the 1.0131e-4 pitch inertia: no crossing found from 25 m/s, 33.84 m/s from 1).
             flutter_speeds: (2..=90).map(|u| u as f64 * 0.5).collect(),
+            control: crate::control::Control::none(),
         }
     }
 }
@@ -82,6 +86,7 @@ impl BranchSettings {
             floquet_tolerance: self.floquet_tolerance,
             max_tip_twist: self.max_tip_twist,
             flutter_speeds: Some(self.flutter_speeds.clone()),
+            control: self.control.clone(),
             ..ClassicalSettings::default()
         };
         s.continuation.ds_max = self.ds_max;
@@ -383,6 +388,9 @@ pub struct BoundedCheckSettings {
     pub settle_s: f64,
     pub sample_s: f64,
     pub rtol: f64,
+    /// The calibration's cancel flag (issue 12); not a setting of the check.
+    #[serde(skip)]
+    pub control: crate::control::Control,
 }
 
 impl Default for BoundedCheckSettings {
@@ -392,6 +400,7 @@ impl Default for BoundedCheckSettings {
             settle_s: 8.0,
             sample_s: 4.0,
             rtol: 1e-6,
+            control: crate::control::Control::none(),
         }
     }
 }
@@ -455,7 +464,7 @@ fn bounded_check(
     let mut out = BoundedCheck::default();
     for &u in &settings.speeds {
         let model = m.hb.model.at_speed(u)?;
-        let run = time_march::run(&model, &y, &march, |_| {})?;
+        let run = time_march::run_with(&model, &y, &march, &settings.control, |_| {})?;
         let rec = time_march::record(u, &run, &march);
         out.runs.push(CheckRun {
             speed_m_s: u,

@@ -471,7 +471,18 @@ pub fn calibrate(
     let base = wing.case();
     let params = &settings.parameters;
     let targets = &settings.targets;
-    let ms = &settings.measure;
+    // The candidates' own analyses stop with the run (not only between candidates).
+    let ms = &MeasureSettings {
+        branch: BranchSettings {
+            control: settings.control.quiet(),
+            ..settings.measure.branch.clone()
+        },
+        bounded: BoundedCheckSettings {
+            control: settings.control.quiet(),
+            ..settings.measure.bounded.clone()
+        },
+        ..settings.measure.clone()
+    };
     let cache: StructuralCache = Mutex::new(HashMap::new());
     let log: Mutex<Vec<Evaluated>> = Mutex::new(Vec::new());
     let control = &settings.control;
