@@ -256,7 +256,7 @@ fn history<'py>(
         return Err(PyValueError::new_err("history needs a speed"));
     }
     let out = supervised(py, progress.as_ref(), move |c| {
-        api::run_march(&case, &args, None, false, &|_| {}, c)
+        api::run_march(&case, &args, None, false, &|_, _| {}, c)
     })?
     .map_err(|e| run_error(py, &e))?;
     let json = api::Output::March(out.clone()).to_json();

@@ -5,12 +5,12 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use stallflutter::analysis::{
-    aft, calibrate, flutter, harmonic_balance, map, modes, reproduce, speeds, statics, sweep,
-    time_march,
+    calibrate, flutter, map, modes, reproduce, speeds, sweep, time_march,
 };
+use stallflutter::api::{self, Control};
 use stallflutter::case::{self, Case, CaseError};
 use stallflutter::figures;
-use stallflutter::model::{Model, ModelError, Wing};
+use stallflutter::model::{ModelError, Wing};
 use stallflutter::output::RunDir;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -294,18 +294,6 @@ enum Outcome {
     OutsideValidity,
 }
 
-/// A speed's range given on the command line, else the case's default (or the search's).
-fn speeds_or_default(
-    given: Option<&str>,
-    default: impl FnOnce(&speeds::DefaultRanges) -> Vec<f64>,
-    base: &Arc<Wing>,
-) -> Result<Vec<f64>> {
-    match given {
-        Some(text) => parse_range("--speeds", text),
-        None => Ok(default(&default_ranges(base)?)),
-    }
-}
-
 fn default_ranges(base: &Arc<Wing>) -> Result<speeds::DefaultRanges> {
     speeds::defaults(base, &flutter::FlutterSettings::default())
         .context("default speed range of this case")
@@ -357,7 +345,7 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
                 return Ok(Outcome::Done);
             }
             let claimed = claim(out.as_deref())?;
-            let result = modes::run(&Wing::new(&case)?, &settings)?;
+            let result = api::run_modes(&case, &Control::none())?;
             if json {
                 print_json(so, &figures::modes_json(&result))?;
             } else {
@@ -369,10 +357,12 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
             finish(claimed)?;
         }
         Command::Static { speeds, json, out } => {
+            let args = api::StaticArgs { speeds };
+            checked(api::Analysis::Static(args.clone()))?;
             let claimed = claim(out.as_deref())?;
-            let base = nominal()?;
-            let speeds = speeds_or_default(speeds.as_deref(), |d| d.static_speeds.clone(), &base)?;
-            let result = statics::sweep(&base, &speeds, &statics::StaticSettings::default())?;
+            let (control, bar) = terminal_progress("static", "speeds");
+            let result = api::run_static(&case, &args, &control).map_err(cli_error)?;
+            bar.finish_and_clear();
             if json {
                 print_json(so, &result)?;
             } else {
@@ -388,44 +378,14 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
             }
         }
         Command::Flutter { speeds, json, out } => {
+            let args = api::FlutterArgs { speeds };
+            checked(api::Analysis::Flutter(args.clone()))?;
             let claimed = claim(out.as_deref())?;
-            let base = nominal()?;
-            let settings = flutter::FlutterSettings::default();
             // A large model's dense eigen solves take seconds each (cost ∝ n³): show where the
-            // sweep is and, after the first speed, what one speed costs.
-            let bar = ProgressBar::new(0);
-            bar.set_style(
-                ProgressStyle::with_template(
-                    "flutter [{bar:30}] {pos}/{len} speeds  {msg}  ({elapsed}, ETA {eta})",
-                )
-                .expect("valid template")
-                .progress_chars("=> "),
-            );
-            let progress = |p: flutter::SweepProgress| {
-                if p.done == 1 {
-                    bar.set_length(p.total as u64);
-                    if p.last_step_s > 1.0 {
-                        bar.println(format!(
-                            "{} states: one speed takes {:.1} s (dense eigen solve, cost ∝ n³); {} speeds",
-                            p.states, p.last_step_s, p.total
-                        ));
-                    }
-                }
-                bar.set_position(p.done as u64);
-                bar.set_message(format!("U = {:.3} m/s", p.speed));
-            };
-            let (result, search) = match speeds {
-                Some(text) => (
-                    flutter::sweep_with_progress(
-                        &base,
-                        &parse_range("--speeds", &text)?,
-                        &settings,
-                        &progress,
-                    )?,
-                    None,
-                ),
-                None => speeds::default_flutter(&base, &settings)?,
-            };
+            // sweep is.
+            let (control, bar) = terminal_progress("flutter", "speeds");
+            let (result, search) =
+                api::run_flutter_search(&case, &args, &control).map_err(cli_error)?;
             bar.finish_and_clear();
             if json {
                 print_json(so, &result)?;
@@ -580,55 +540,19 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
             json,
             out,
         } => {
-            let speeds = match speeds {
-                Some(text) => text,
-                None => {
-                    let (lo, hi) = default_ranges(&nominal()?)?.hb_speeds;
-                    format!("{lo}:{hi}")
-                }
+            let args = api::HbArgs {
+                method: match method {
+                    HbMethod::Classical => api::HbMethod::Classical,
+                    HbMethod::Aft => api::HbMethod::Aft,
+                },
+                harmonics,
+                speeds,
             };
-            let range: Vec<f64> = speeds
-                .split(':')
-                .filter_map(|v| v.trim().parse::<f64>().ok())
-                .filter(|v| v.is_finite())
-                .collect();
-            usage_ensure!(
-                range.len() == 2
-                    && speeds.split(':').count() == 2
-                    && range[0] > 0.0
-                    && range[1] > range[0],
-                "--speeds `{speeds}`: expected A:B with 0 < A < B"
-            );
-            if let (HbMethod::Classical, Some(h)) = (method, harmonics) {
-                return Err(Usage(format!(
-                    "--harmonics {h} applies to --method aft only (the classical HB has one harmonic)"
-                ))
-                .into());
-            }
+            checked(api::Analysis::Hb(args.clone()))?;
             let claimed = claim(out.as_deref())?;
-            let branch = match method {
-                HbMethod::Classical => {
-                    // The Hopf search follows the requested range (`lco::hopf_search_speeds`).
-                    let settings = harmonic_balance::ClassicalSettings {
-                        speed_range: (range[0], range[1]),
-                        ..Default::default()
-                    };
-                    harmonic_balance::classical_branch(&Wing::new(&case)?, &settings)?
-                }
-                HbMethod::Aft => {
-                    let harmonics = harmonics.unwrap_or(3);
-                    usage_ensure!(
-                        (1..=32).contains(&harmonics),
-                        "--harmonics {harmonics}: must lie in 1..=32"
-                    );
-                    let settings = aft::AftSettings {
-                        harmonics,
-                        speed_range: (range[0], range[1]),
-                        ..Default::default()
-                    };
-                    aft::aft_branch(&Wing::new(&case)?, &settings)?
-                }
-            };
+            let (control, bar) = terminal_progress("hb", "points");
+            let branch = api::run_hb(&case, &args, &control).map_err(cli_error)?;
+            bar.finish_and_clear();
             if json {
                 print_json(so, &branch)?;
             } else {
@@ -707,6 +631,50 @@ fn figure_flutter_speed(base: &Arc<Wing>) -> Option<f64> {
         .and_then(|(f, _)| f.flutter_speed_m_s)
 }
 
+/// A facade setting error as the CLI's usage error, naming the flag (`--speeds`).
+fn usage_of(e: &api::SettingError) -> anyhow::Error {
+    let flag = if e.key.contains(' ') {
+        e.key.clone()
+    } else {
+        format!("--{}", e.key.replace('_', "-"))
+    };
+    Usage(format!("{flag} `{}`: {}", e.value, e.reason)).into()
+}
+
+/// The settings of `analysis` checked before anything is claimed or run: bad input writes
+/// nothing.
+fn checked(analysis: api::Analysis) -> Result<()> {
+    analysis.check().map_err(|e| usage_of(&e))
+}
+
+/// A facade run's error for the CLI: setting errors are usage errors (exit 2).
+fn cli_error(e: api::RunError) -> anyhow::Error {
+    match e {
+        api::RunError::Setting(s) => usage_of(&s),
+        e => e.into(),
+    }
+}
+
+/// A progress bar on standard error (drawn only when it is a terminal) fed by a [`Control`]:
+/// `what` is counted in `unit`s (speeds, points).
+fn terminal_progress(what: &str, unit: &str) -> (Control, ProgressBar) {
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{prefix:>8}} [{{bar:30}}] {{pos}}/{{len}} {unit}  ({{elapsed}}, ETA {{eta}})"
+        ))
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(what.to_string());
+    let shown = bar.clone();
+    let control = Control::none().with_progress(Arc::new(move |done, total, _: &str| {
+        shown.set_length(total as u64);
+        shown.set_position(done as u64);
+    }));
+    (control, bar)
+}
+
 fn march(case: &Case, args: MarchArgs, so: &mut String) -> Result<Outcome> {
     let mut settings = march_settings(&args)?;
     if args.speed.is_some() {
@@ -724,9 +692,7 @@ fn march(case: &Case, args: MarchArgs, so: &mut String) -> Result<Outcome> {
             bytes as f64 / (1u64 << 20) as f64
         );
     }
-    let wing = Wing::new(case)?;
     if let Some(u) = args.speed {
-        // One time history from the static state plus the perturbation.
         usage_ensure!(
             u.is_finite() && u > 0.0,
             "--speed {u}: must be a positive airspeed"
@@ -736,130 +702,130 @@ fn march(case: &Case, args: MarchArgs, so: &mut String) -> Result<Outcome> {
             "--duration {}: must be a finite time > 0",
             args.duration
         );
-        let sweep::History { run, record: rec } = sweep::history(
-            &Model::new(&wing, u)?,
-            args.duration,
-            &settings,
-            &statics::StaticSettings::default(),
-            &stallflutter::api::Control::none(),
-        )?;
-        if args.json {
-            print_json(so, &rec)?;
-        } else {
-            let state = rec.state.label();
-            let frequency = rec
-                .frequency_hz
-                .map_or("no dominant frequency".to_string(), |f| {
-                    format!("{f:.3} Hz")
-                });
-            writeln!(
-                so,
-                "U = {u} m/s, {} s from the static state perturbed by {:.2}° of torsion: {state}",
-                args.duration,
-                settings.perturbation.to_degrees()
-            )?;
-            writeln!(so,
-                "mid-span mean {:.3} mm, RMS {:.3} mm; tip twist RMS {:.3}°; {frequency}; peak |α| {:.2}°",
-                rec.mean_midspan_mm, rec.rms_midspan_mm, rec.rms_tip_twist_deg, rec.peak_alpha_deg
-            )?;
-            if let Some(d) = &rec.divergence {
-                writeln!(so, "diverged at t = {:.3} s: {}", d.time_s, d.reason)?;
-            }
-            writeln!(so, "{} steps, {} rejected", run.steps, run.rejected)?;
-        }
-        if let Some(dir) = &args.out {
-            figures::write_history(dir, u, &run.signals)?;
-        }
-        return Ok(march_outcome([&rec]));
     }
-    let speeds = speeds_or_default(args.speeds.as_deref(), |d| d.march_speeds.clone(), &wing)?;
-    let sweep_settings = sweep::SweepSettings {
-        march: settings,
-        statics: statics::StaticSettings::default(),
-        speeds: speeds.clone(),
+    let api_args = api::MarchArgs {
+        speeds: args.speeds.clone(),
         direction: match args.direction {
             DirectionArg::Up => sweep::Direction::Up,
             DirectionArg::Down => sweep::Direction::Down,
             DirectionArg::Both => sweep::Direction::Both,
         },
+        settle: args.settle,
+        sample: args.sample,
+        rtol: args.rtol,
+        atol_scale: args.atol_scale,
+        speed: args.speed,
+        duration: args.duration,
+        ablation: args.ablation,
     };
+    checked(api::Analysis::March(api_args.clone()))?;
     let quiet = args.json;
     let multi = MultiProgress::new();
     if quiet {
         multi.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
-    let total = match sweep_settings.direction {
-        sweep::Direction::Both => 2 * speeds.len() - 1,
-        _ => speeds.len(),
-    } as u64;
-    if args.ablation {
-        let bars: Vec<ProgressBar> = sweep::Ablation::ALL
-            .iter()
-            .map(|a| {
-                let b = multi.add(ProgressBar::new(total));
-                b.set_style(bar_style());
-                b.set_prefix(a.slug());
-                b
-            })
-            .collect();
-        let rows = sweep::ablation(
-            &wing,
-            &sweep_settings,
-            args.out.as_deref(),
-            args.resume,
-            &|a, p| {
-                let b = &bars[sweep::Ablation::ALL.iter().position(|x| *x == a).unwrap()];
-                b.set_position(p.done as u64);
-                b.set_message(progress_message(&p));
-            },
-            &stallflutter::api::Control::none(),
-        )?;
-        for b in &bars {
-            b.finish();
-        }
-        if args.json {
-            let stripped: Vec<_> = rows
-                .iter()
-                .map(|r| sweep::AblationRow {
-                    result: r.result.without_states(),
-                    ..r.clone()
-                })
-                .collect();
-            print_json(so, &stripped)?;
-        } else {
-            write!(so, "{}", figures::ablation_table(&rows))?;
-        }
-        if let Some(dir) = &args.out {
-            figures::write_ablation(dir, &rows, figure_flutter_speed(&wing))?;
-        }
-        return Ok(march_outcome(
-            rows.iter()
-                .flat_map(|r| r.result.up.iter().chain(&r.result.down)),
-        ));
+    // One bar per configuration (the ablation's three sweeps run in parallel), else one; their
+    // lengths are set by the first report (the speeds may come from the flutter search).
+    let bars: Vec<ProgressBar> = if args.ablation {
+        sweep::Ablation::ALL.iter().map(|a| a.slug()).collect()
+    } else {
+        vec!["march"]
     }
-    let bar = multi.add(ProgressBar::new(total));
-    bar.set_style(bar_style());
-    bar.set_prefix("march");
-    let result = sweep::run(
-        &wing,
-        &sweep_settings,
+    .into_iter()
+    .map(|prefix| {
+        let b = multi.add(ProgressBar::new(0));
+        b.set_style(bar_style());
+        b.set_prefix(prefix);
+        b
+    })
+    .collect();
+    let show = |a: Option<sweep::Ablation>, p: sweep::Progress| {
+        let i = a
+            .and_then(|a| sweep::Ablation::ALL.iter().position(|x| *x == a))
+            .unwrap_or(0);
+        let b = &bars[i];
+        b.set_length(p.total as u64);
+        b.set_position(p.done as u64);
+        b.set_message(progress_message(&p));
+    };
+    let output = api::run_march(
+        case,
+        &api_args,
         args.out.as_deref(),
         args.resume,
-        &|p| {
-            bar.set_position(p.done as u64);
-            bar.set_message(progress_message(&p));
-        },
-    )?;
-    bar.finish();
-    if args.json {
-        print_json(so, &result.without_states())?;
-    } else {
-        write!(so, "{}", figures::march_table(&result))?;
+        &show,
+        &Control::none(),
+    )
+    .map_err(cli_error)?;
+    for b in &bars {
+        b.finish();
     }
-    if let Some(dir) = &args.out {
-        figures::write_march(dir, &result, figure_flutter_speed(&wing))?;
+    let figure_speed = || -> Result<Option<f64>> { Ok(figure_flutter_speed(&Wing::new(case)?)) };
+    match output {
+        api::MarchOutput::Single(rec, run) => {
+            let u = rec.speed_m_s;
+            if args.json {
+                print_json(so, &rec)?;
+            } else {
+                let state = rec.state.label();
+                let frequency = rec
+                    .frequency_hz
+                    .map_or("no dominant frequency".to_string(), |f| {
+                        format!("{f:.3} Hz")
+                    });
+                writeln!(
+                    so,
+                    "U = {u} m/s, {} s from the static state perturbed by {:.2}° of torsion: {state}",
+                    args.duration,
+                    settings.perturbation.to_degrees()
+                )?;
+                writeln!(so,
+                    "mid-span mean {:.3} mm, RMS {:.3} mm; tip twist RMS {:.3}°; {frequency}; peak |α| {:.2}°",
+                    rec.mean_midspan_mm, rec.rms_midspan_mm, rec.rms_tip_twist_deg, rec.peak_alpha_deg
+                )?;
+                if let Some(d) = &rec.divergence {
+                    writeln!(so, "diverged at t = {:.3} s: {}", d.time_s, d.reason)?;
+                }
+                writeln!(so, "{} steps, {} rejected", run.steps, run.rejected)?;
+            }
+            if let Some(dir) = &args.out {
+                figures::write_history(dir, u, &run.signals)?;
+            }
+            Ok(march_outcome([&rec]))
+        }
+        api::MarchOutput::Ablation(rows) => {
+            if args.json {
+                let stripped: Vec<_> = rows
+                    .iter()
+                    .map(|r| sweep::AblationRow {
+                        result: r.result.without_states(),
+                        ..r.clone()
+                    })
+                    .collect();
+                print_json(so, &stripped)?;
+            } else {
+                write!(so, "{}", figures::ablation_table(&rows))?;
+            }
+            if let Some(dir) = &args.out {
+                figures::write_ablation(dir, &rows, figure_speed()?)?;
+            }
+            Ok(march_outcome(
+                rows.iter()
+                    .flat_map(|r| r.result.up.iter().chain(&r.result.down)),
+            ))
+        }
+        api::MarchOutput::Sweep(result) => {
+            if args.json {
+                print_json(so, &result.without_states())?;
+            } else {
+                write!(so, "{}", figures::march_table(&result))?;
+            }
+            if let Some(dir) = &args.out {
+                figures::write_march(dir, &result, figure_speed()?)?;
+            }
+            Ok(march_outcome(result.up.iter().chain(&result.down)))
+        }
     }
-    Ok(march_outcome(result.up.iter().chain(&result.down)))
 }
 
 /// The error and its causes, each once: a cause whose text the message already holds

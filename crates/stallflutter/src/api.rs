@@ -371,7 +371,9 @@ impl Analysis {
             Analysis::Static(a) => Output::Static(run_static(case, a, control)?),
             Analysis::Flutter(a) => Output::Flutter(run_flutter(case, a, control)?),
             Analysis::Hb(a) => Output::Hb(run_hb(case, a, control)?),
-            Analysis::March(a) => Output::March(run_march(case, a, None, false, &|_| {}, control)?),
+            Analysis::March(a) => {
+                Output::March(run_march(case, a, None, false, &|_, _| {}, control)?)
+            }
         })
     }
 }
@@ -688,11 +690,24 @@ pub fn run_flutter(
     args: &FlutterArgs,
     control: &Control,
 ) -> Result<flutter::FlutterResult, RunError> {
+    Ok(run_flutter_search(case, args, control)?.0)
+}
+
+/// [`run_flutter`] with the flutter search that chose the speeds, when one did (no `speeds`
+/// and no `analysis.flutter_speeds` in the case).
+pub fn run_flutter_search(
+    case: &Case,
+    args: &FlutterArgs,
+    control: &Control,
+) -> Result<(flutter::FlutterResult, Option<speeds::FlutterSearch>), RunError> {
     let wing = Wing::new(case)?;
     let settings = flutter_settings(control);
     Ok(match &args.speeds {
-        Some(text) => flutter::sweep(&wing, &parse_range("speeds", text)?, &settings)?,
-        None => speeds::default_flutter(&wing, &settings)?.0,
+        Some(text) => (
+            flutter::sweep(&wing, &parse_range("speeds", text)?, &settings)?,
+            None,
+        ),
+        None => speeds::default_flutter(&wing, &settings)?,
     })
 }
 
@@ -744,14 +759,15 @@ pub fn run_hb(
 
 /// Time marching (spec §6.5, §6.6): one run at `args.speed`, the ablation, or the up/down
 /// sweep (records logged in `log_dir`, resumed with `resume`). `progress` gets the sweep's
-/// own reports (direction, speed, simulated time); `control` is checked at every integrator
+/// own reports (direction, speed, simulated time; with the configuration in an ablation);
+/// `control` is checked at every integrator
 /// step and reports per speed (`"march"`; the single run in percent of its duration).
 pub fn run_march(
     case: &Case,
     args: &MarchArgs,
     log_dir: Option<&Path>,
     resume: bool,
-    progress: &(dyn Fn(sweep::Progress) + Sync),
+    progress: &(dyn Fn(Option<sweep::Ablation>, sweep::Progress) + Sync),
     control: &Control,
 ) -> Result<MarchOutput, RunError> {
     let settings = args.march_settings()?;
@@ -788,7 +804,7 @@ pub fn run_march(
             log_dir,
             resume,
             &|a, p| {
-                progress(p);
+                progress(Some(a), p);
                 if let Ok(mut d) = done.lock() {
                     let i = sweep::Ablation::ALL
                         .iter()
@@ -807,7 +823,7 @@ pub fn run_march(
         &sweep_settings,
         log_dir,
         resume,
-        progress,
+        &|p| progress(None, p),
         control,
     )?))
 }

@@ -106,8 +106,15 @@ fn a_march_sweep_cancelled_from_another_thread_returns_within_a_fraction_of_a_sp
             Instant::now()
         })
     };
-    let e =
-        api::run_march(&Case::tang_dowell(), &args, None, false, &|_| {}, &control).unwrap_err();
+    let e = api::run_march(
+        &Case::tang_dowell(),
+        &args,
+        None,
+        false,
+        &|_, _| {},
+        &control,
+    )
+    .unwrap_err();
     let returned = Instant::now();
     let set = setter.join().unwrap();
     assert!(e.is_cancelled(), "{e}");
