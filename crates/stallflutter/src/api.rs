@@ -3,6 +3,10 @@
 //! study's `[settings]` table); each run returns a typed [`Output`] whose JSON
 //! ([`Output::to_json`]) is what `--json` prints and what Python's `.to_dict()` reads, so
 //! that both front ends produce it through this one function.
+//!
+//! Every run takes a [`Control`]: its cancel flag stops the run at the analysis' next check
+//! (a [`RunError`] for which [`RunError::is_cancelled`] holds) and its callback receives
+//! `(done, total, label)` progress (issue 12).
 
 use crate::analysis::modes::{modes_json, ModesJson};
 use crate::analysis::speeds;
@@ -56,8 +60,10 @@ pub enum RunError {
     March(#[from] time_march::MarchError),
     #[error(transparent)]
     Sweep(#[from] sweep::SweepError),
+    /// The calibration failed ([`run_calibrate`]).
     #[error(transparent)]
     Calibrate(#[from] crate::analysis::calibrate::CalibrationError),
+    /// A part of the reproduction failed ([`run_reproduce`]).
     #[error(transparent)]
     Reproduce(#[from] crate::analysis::reproduce::ReproduceError),
     /// Stopped through its [`Control`]'s cancel flag (issue 12).
