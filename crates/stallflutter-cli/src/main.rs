@@ -647,10 +647,15 @@ fn checked(analysis: api::Analysis) -> Result<()> {
     analysis.check().map_err(|e| usage_of(&e))
 }
 
-/// A facade run's error for the CLI: setting errors are usage errors (exit 2).
+/// A facade run's error for the CLI: setting errors are usage errors (exit 2), except a
+/// default speed range that the flutter search could not derive (`speeds` = `default`): no
+/// flag was given, so the run failed (exit 1), as before the facade.
 fn cli_error(e: api::RunError) -> anyhow::Error {
     match e {
-        api::RunError::Setting(s) => usage_of(&s),
+        api::RunError::Setting(s) if s.value != "default" => usage_of(&s),
+        api::RunError::Setting(s) => {
+            anyhow::anyhow!("default speed range of this case: {}", s.reason)
+        }
         e => e.into(),
     }
 }

@@ -9,16 +9,12 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+/// Every progress report: (done, total, label).
+type Reports = Arc<Mutex<Vec<(usize, usize, String)>>>;
+
 /// A control that sets its own flag once `stop_at` reports of `label` have arrived, and
 /// records every report.
-fn cancelling_at(
-    label: &'static str,
-    stop_at: usize,
-) -> (
-    Control,
-    Arc<Mutex<Vec<(usize, usize, String)>>>,
-    Arc<AtomicBool>,
-) {
+fn cancelling_at(label: &'static str, stop_at: usize) -> (Control, Reports, Arc<AtomicBool>) {
     let flag = Arc::new(AtomicBool::new(false));
     let seen = Arc::new(Mutex::new(Vec::new()));
     let (f, s) = (flag.clone(), seen.clone());
