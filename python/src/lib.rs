@@ -179,27 +179,37 @@ fn supervised<T: Send + 'static>(
         // The receiver moves into the detached closure and back (it is Send, not Sync).
         let (got, back) = py.detach(move || (rx.recv_timeout(Duration::from_millis(50)), rx));
         rx = back;
-        if let Some(cb) = progress {
-            let now = state.lock().map(|s| s.clone()).unwrap_or_default();
-            if now != last && now.1 > 0 {
-                cb.call1((now.0, now.1, now.2.as_str()))?;
-                last = now;
-            }
-        }
-        match got {
-            Ok(v) => return Ok(v),
+        let finished = match got {
+            Ok(v) => Some(v),
             Err(mpsc::RecvTimeoutError::Disconnected) => {
                 return Err(PyRuntimeError::new_err(
                     "the analysis thread ended without a result (panic)",
                 ))
             }
-            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            Err(mpsc::RecvTimeoutError::Timeout) => None,
+        };
+        // Python code (the progress callback, the signal handlers) may raise: a pending
+        // Ctrl-C is raised by whichever runs first, so both stop the analysis.
+        let mut report = || -> PyResult<()> {
+            if let Some(cb) = progress {
+                let now = state.lock().map(|s| s.clone()).unwrap_or_default();
+                if now != last && now.1 > 0 {
+                    cb.call1((now.0, now.1, now.2.as_str()))?;
+                    last = now;
+                }
+            }
+            Ok(())
+        };
+        if let Some(v) = finished {
+            // The last counts, then the result.
+            report()?;
+            return Ok(v);
         }
-        if let Err(interrupt) = py.check_signals() {
+        if let Err(raised) = report().and_then(|()| py.check_signals()) {
             flag.store(true, Ordering::Relaxed);
             // Wait (GIL released) for the analysis to stop; its result is dropped.
             let _ = py.detach(move || rx.recv_timeout(STOP_WAIT));
-            return Err(interrupt);
+            return Err(raised);
         }
     }
 }
