@@ -950,7 +950,7 @@ impl Model {
             let states = &aero_states[off..off + ns];
             self.wing
                 .aero
-                .strip_jacobian(self.tau, k.alpha, gate, states, strip_jac);
+                .strip_jacobian_at(self.tau, k.alpha, k.phi_dot, gate, states, strip_jac);
             let nrow = &s.normal;
             let jac = &*strip_jac;
             self.load_derivatives(jac, &mut dload);
@@ -1091,9 +1091,10 @@ impl Model {
             let gate = gates.is_none_or(|g| g[i]);
             let off = i * ns;
             let jac = &mut strip_jac[i];
-            self.wing.aero.strip_jacobian(
+            self.wing.aero.strip_jacobian_at(
                 self.tau,
                 k.alpha,
+                k.phi_dot,
                 gate,
                 &aero_states[off..off + ns],
                 jac,

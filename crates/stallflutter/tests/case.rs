@@ -297,6 +297,10 @@ fn defect19_every_number_key_has_a_documented_range_and_extremes_are_refused() {
     // > 0, bounded count: `analysis_ranges_follow_the_case`), not per number.
     schema.remove("analysis");
     walk(&schema, "", &mut keys);
+    // The optional moment stall laws (absent from the built-in case: the lift's by default).
+    for law in ["a", "sqrt_r", "e"] {
+        keys.extend((0..2).map(|i| format!("aero.stall.moment.{law}[{i}]")));
+    }
     let mut ranged: Vec<String> = case::RANGES.iter().map(|r| r.key.to_string()).collect();
     keys.sort();
     ranged.sort();

@@ -197,6 +197,8 @@ pub struct StallResponse {
     pub moment: StallHarmonics,
     /// a, r, e at the cycle's root-mean-square ΔC_L.
     pub coeffs: FilterCoeffs,
+    /// The moment state's a, r, e there (`aero.stall.moment`; the lift's by default).
+    pub moment_coeffs: FilterCoeffs,
     /// Mean C_L2,0 and phasor Ĉ_L2.
     pub cl2_0: f64,
     pub cl2_hat: Complex64,
@@ -211,14 +213,35 @@ impl AeroParams {
     /// at ΔC_L² ≈ ΔC_L0² + ½|ΔĈ_L|² [choice of the spec]. The filter runs on τ_f =
     /// filter_time_scale τ_r (spec §4.4), so k_f = filter_time_scale k and the e-term
     /// τ_f ΔC' α̇ is filter_time_scale times G; the onset delay stays Δτ k (it is in b/U).
+    ///
+    /// This is the response to the deficit at the model's α; with `aero.stall.angle_point`
+    /// at another chord point use [`stall_response_at`](Self::stall_response_at).
     pub fn stall_response(&self, k: f64, alpha0: f64, alpha_hat: Complex64) -> StallResponse {
+        self.stall_response_at(k, alpha0, alpha_hat, Complex64::new(0.0, 0.0))
+    }
+
+    /// [`stall_response`](Self::stall_response) with the pitch phasor θ̂: the deficit sees
+    /// α̂_s = α̂ + i k (stall_arm/b) θ̂ (`aero.stall.angle_point`, α_s = α + stall_arm θ̇/U),
+    /// the moment state runs on its own a_M, r_M, e_M (`aero.stall.moment`).
+    pub fn stall_response_at(
+        &self,
+        k: f64,
+        alpha0: f64,
+        alpha_hat: Complex64,
+        theta_hat: Complex64,
+    ) -> StallResponse {
         if !self.stall_on {
-            let coeffs = self.filter_coeffs(0.0);
             return StallResponse {
-                coeffs,
+                coeffs: self.filter_coeffs(0.0),
+                moment_coeffs: self.moment_filter_coeffs(0.0),
                 ..Default::default()
             };
         }
+        let alpha_hat = if self.stall_arm == 0.0 {
+            alpha_hat
+        } else {
+            alpha_hat + Complex64::new(0.0, k * self.stall_arm / self.semichord) * theta_hat
+        };
         let alpha_a = alpha_hat.norm();
         let h = |a_n: f64| {
             stall_harmonics(
@@ -243,23 +266,30 @@ impl AeroParams {
         };
         let (dcl_hat, gl_hat) = lift.phasors(alpha_hat);
         let (dcm_hat, gm_hat) = moment.phasors(alpha_hat);
-        let coeffs = self.filter_coeffs((lift.c0 * lift.c0 + 0.5 * dcl_hat.norm_sqr()).sqrt());
+        let u_rms = (lift.c0 * lift.c0 + 0.5 * dcl_hat.norm_sqr()).sqrt();
+        let coeffs = self.filter_coeffs(u_rms);
+        let moment_coeffs = self.moment_filter_coeffs(u_rms);
         let fs = self.filter_time_scale;
         let kf = fs * k;
-        let den = Complex64::new(coeffs.r - kf * kf, coeffs.a * kf);
+        let den = |c: &FilterCoeffs| Complex64::new(c.r - kf * kf, c.a * kf);
         // Tran–Petot's −[r ΔC + e G] is Table 1's −r [ΔC + (e/r) G].
-        let e = match self.e_form {
-            crate::case::EForm::Table1 => coeffs.e,
-            crate::case::EForm::TranPetot => coeffs.e / coeffs.r,
-        } * fs;
+        let e_of = |c: &FilterCoeffs| {
+            let e = match self.e_form {
+                crate::case::EForm::Table1 => c.e,
+                crate::case::EForm::TranPetot => c.e / c.r,
+            };
+            e * fs
+        };
+        let (e, e_m) = (e_of(&coeffs), e_of(&moment_coeffs));
         StallResponse {
             lift,
             moment,
             coeffs,
+            moment_coeffs,
             cl2_0: -(lift.c0 + e * lift.g0),
-            cl2_hat: -coeffs.r * (dcl_hat + e * gl_hat) / den,
-            cm2_0: -(moment.c0 + e * moment.g0),
-            cm2_hat: -coeffs.r * (dcm_hat + e * gm_hat) / den,
+            cl2_hat: -coeffs.r * (dcl_hat + e * gl_hat) / den(&coeffs),
+            cm2_0: -(moment.c0 + e_m * moment.g0),
+            cm2_hat: -moment_coeffs.r * (dcm_hat + e_m * gm_hat) / den(&moment_coeffs),
         }
     }
 }

@@ -14,7 +14,9 @@ pub use describing::{attached_phasors, onera_lag, stall_harmonics, StallHarmonic
 pub use lanes::{Lanes, F2};
 pub use polar::{PolarDeficit, PolarError, PolarPoint, Ramp};
 
-use crate::case::{AngleReference, Case, DeficitMomentReference, EForm, OneraLinear, StallModel};
+use crate::case::{
+    AnglePoint, AngleReference, Case, DeficitMomentReference, EForm, OneraLinear, StallModel,
+};
 
 /// Most lanes a [`Lanes`] type may have in [`AeroParams::strip_equations`] with a polar.
 const MAX_LANES: usize = 4;
@@ -93,6 +95,18 @@ pub struct AeroParams {
     pub polar: Option<PolarDeficit>,
     /// The e-term form: Γ integrates r e (Table 1) or e (Tran–Petot) (spec §4.5).
     pub e_form: EForm,
+    /// The moment state's a law, a_M = a_M[0] + a_M[1] ΔC_L² (`aero.stall.moment.a`; default
+    /// the lift's, as Table 1).
+    pub moment_a: [f64; 2],
+    /// The moment state's √r law (`aero.stall.moment.sqrt_r`; default the lift's).
+    pub moment_sqrt_r: [f64; 2],
+    /// The moment state's e law (`aero.stall.moment.e`; default the lift's).
+    pub moment_e: [f64; 2],
+    /// Pitch-rate arm of the stall angle (m, `aero.stall.angle_point`): the deficit is
+    /// evaluated at α_s = α + stall_arm θ̇/U, α the angle of `aero.angle_reference`
+    /// (spec §4.1); 0 when the two points coincide, b for the three-quarter chord with the
+    /// quarter-chord reference.
+    pub stall_arm: f64,
 }
 
 /// The stall-filter coefficients a, r, e at one ΔC_L and their ΔC_L-derivatives (spec §4.3).
@@ -104,6 +118,23 @@ pub struct FilterCoeffs {
     pub da: f64,
     pub dr: f64,
     pub de: f64,
+}
+
+impl FilterCoeffs {
+    /// The laws a = a[0] + a[1] u², √r = sqrt_r[0] + sqrt_r[1] u², e = e[0] + e[1] u² at
+    /// u = ΔC_L (spec §4.3).
+    pub fn of_laws(a: [f64; 2], sqrt_r: [f64; 2], e: [f64; 2], dcl: f64) -> FilterCoeffs {
+        let u2 = dcl * dcl;
+        let sr = sqrt_r[0] + sqrt_r[1] * u2;
+        FilterCoeffs {
+            a: a[0] + a[1] * u2,
+            r: sr * sr,
+            e: e[0] + e[1] * u2,
+            da: 2.0 * a[1] * dcl,
+            dr: 4.0 * sr * sqrt_r[1] * dcl,
+            de: 2.0 * e[1] * dcl,
+        }
+    }
 }
 
 /// Coefficient parts that [`AeroParams::strip_rhs`] returns: everything but the
@@ -140,9 +171,19 @@ impl RePolys {
     /// The integrand of Γ for the case's e-term form: r e (Table 1) or e (Tran–Petot, as
     /// r ≡ 1 here), see [`EForm`].
     pub fn of_stall(s: &crate::case::Stall) -> RePolys {
-        match s.e_form {
-            EForm::Table1 => RePolys::new(s.sqrt_r, s.e),
-            EForm::TranPetot => RePolys::new([1.0, 0.0], s.e),
+        RePolys::of_form(s.e_form, s.sqrt_r, s.e)
+    }
+
+    /// [`of_stall`](Self::of_stall) for the moment state's own laws (`aero.stall.moment`).
+    pub fn of_stall_moment(s: &crate::case::Stall) -> RePolys {
+        RePolys::of_form(s.e_form, s.moment_sqrt_r(), s.moment_e())
+    }
+
+    /// The integrand of Γ for one set of √r, e laws in the given e-term form.
+    pub fn of_form(form: EForm, sqrt_r: [f64; 2], e: [f64; 2]) -> RePolys {
+        match form {
+            EForm::Table1 => RePolys::new(sqrt_r, e),
+            EForm::TranPetot => RePolys::new([1.0, 0.0], e),
         }
     }
 
@@ -203,6 +244,14 @@ pub struct StripConstants {
     /// The moment has a lag state (λ_M ≠ 0).
     moment_lag: bool,
     polys: RePolys,
+    /// Γ_M's integrand (the moment's own √r, e laws); equal to `polys` by default.
+    polys_m: RePolys,
+    /// The moment's a or √r law differs from the lift's (else a_M, r_M are not recomputed).
+    split_filter: bool,
+    /// `polys_m` differs from `polys` (else Γ_M reuses the lift's integrand).
+    split_polys: bool,
+    /// stall_arm/U (s): α_s = α + stall_rate θ̇ (`aero.stall.angle_point`).
+    stall_rate: f64,
 }
 
 /// ΔC, Γ and their α-derivatives at one α (stall gated in).
@@ -228,23 +277,31 @@ impl AeroParams {
         let s = &case.aero.stall;
         let stall_on = s.model == StallModel::Onera;
         let polar = (stall_on && !s.polar.is_empty()).then(|| {
-            PolarDeficit::new(
+            PolarDeficit::new_split(
                 &s.polar,
                 [case.aero.lift.a0, case.aero.moment.a0],
                 s.symmetric,
                 s.polar_tolerance(),
-                &RePolys::of_stall(s),
+                [&RePolys::of_stall(s), &RePolys::of_stall_moment(s)],
             )
             .expect("a validated case has a valid polar")
         });
+        let e_alpha = match case.aero.angle_reference {
+            AngleReference::QuarterChord => e_q,
+            AngleReference::ElasticAxis => 0.0,
+        };
+        // V_n of a point a distance d ahead of the EA is ẇ + d φ̇ (spec §4.1), so the point's
+        // α differs from the reference one by (e_α − d) φ̇/U; c/4 is e_q ahead, 3c/4 e_q − b.
+        let stall_arm = match s.angle_point {
+            AnglePoint::AngleReference => 0.0,
+            AnglePoint::QuarterChord => e_alpha - e_q,
+            AnglePoint::ThreeQuarterChord => e_alpha - (e_q - 0.5 * chord),
+        };
         AeroParams {
             chord,
             semichord: 0.5 * chord,
             e_q,
-            e_alpha: match case.aero.angle_reference {
-                AngleReference::QuarterChord => e_q,
-                AngleReference::ElasticAxis => 0.0,
-            },
+            e_alpha,
             e_s: match s.deficit_moment_reference {
                 DeficitMomentReference::QuarterChord => e_q,
                 DeficitMomentReference::ElasticAxis => 0.0,
@@ -265,7 +322,31 @@ impl AeroParams {
             filter_time_scale: s.filter_time_scale,
             polar,
             e_form: s.e_form,
+            moment_a: s.moment_a(),
+            moment_sqrt_r: s.moment_sqrt_r(),
+            moment_e: s.moment_e(),
+            stall_arm,
         }
+    }
+
+    /// The moment state's stall-filter laws differ from the lift's (`aero.stall.moment`).
+    pub fn split_moment_dynamics(&self) -> bool {
+        self.moment_a != self.a || self.moment_sqrt_r != self.sqrt_r || self.moment_e != self.e
+    }
+
+    /// The α at which the stall deficit is evaluated, α_s = α + stall_arm θ̇/U at τ_r = `tau`
+    /// (`aero.stall.angle_point`).
+    pub fn stall_angle(&self, tau: f64, alpha: f64, theta_dot: f64) -> f64 {
+        if self.stall_arm == 0.0 {
+            alpha
+        } else {
+            alpha + self.stall_rate(tau) * theta_dot
+        }
+    }
+
+    /// stall_arm/U = stall_arm τ_r/b (s).
+    fn stall_rate(&self, tau: f64) -> f64 {
+        self.stall_arm * tau / self.semichord
     }
 
     /// 5 = [x_L, C_L2, p_L, C_M2, p_M]; 6 when the moment has a lag state (λ_M ≠ 0, spec §4.5).
@@ -360,22 +441,24 @@ impl AeroParams {
     /// Coefficients of r e = c1 + c3 u² + c5 u⁴ + c7 u⁶ in u = ΔC_L (spec §4.5), and of its
     /// mean over [0, u], c1 + c3 u²/3 + c5 u⁴/5 + c7 u⁶/7 (divided once here, not per call).
     fn re_polys(&self) -> RePolys {
-        match self.e_form {
-            EForm::Table1 => RePolys::new(self.sqrt_r, self.e),
-            EForm::TranPetot => RePolys::new([1.0, 0.0], self.e),
-        }
+        RePolys::of_form(self.e_form, self.sqrt_r, self.e)
     }
 
-    /// Γ_z(α) = ∫^α r e dΔC_z/dα dα for z = L, M, and dΓ_z/dα = r e dΔC_z/dα (spec §4.5).
-    /// Odd in α on the mirror branch.
+    /// Γ_M's integrand: the moment's own √r, e laws (`aero.stall.moment`).
+    fn re_polys_moment(&self) -> RePolys {
+        RePolys::of_form(self.e_form, self.moment_sqrt_r, self.moment_e)
+    }
+
+    /// Γ_z(α) = ∫^α r e dΔC_z/dα dα for z = L, M, and dΓ_z/dα = r e dΔC_z/dα (spec §4.5),
+    /// with the moment's own r, e laws in Γ_M. Odd in α on the mirror branch.
     pub fn gamma(&self, alpha: f64) -> ([f64; 2], [f64; 2]) {
-        self.gamma_with(&self.re_polys(), alpha)
+        self.gamma_with(&self.re_polys(), &self.re_polys_moment(), alpha)
     }
 
-    /// [`gamma`](Self::gamma) with the polynomial coefficients precomputed (the strip loop).
-    fn gamma_with(&self, p: &RePolys, alpha: f64) -> ([f64; 2], [f64; 2]) {
+    /// [`gamma`](Self::gamma) with the polynomial coefficients precomputed.
+    fn gamma_with(&self, p: &RePolys, pm: &RePolys, alpha: f64) -> ([f64; 2], [f64; 2]) {
         if let Some(polar) = self.active_polar() {
-            let pt = polar.eval(p, alpha);
+            let pt = polar.eval_split(p, pm, alpha);
             return (pt.gamma, pt.dgamma);
         }
         let (s, on) = self.excess(alpha);
@@ -384,26 +467,24 @@ impl AeroParams {
         }
         let u = self.a_nl * s;
         let u2 = u * u;
-        let mean_re = p.mean_re(u2);
-        let re = p.re(u2);
         (
-            [self.a_nl * s * mean_re, self.a_nm * s * mean_re],
-            [self.a_nl * re, self.a_nm * re],
+            [
+                self.a_nl * s * p.mean_re(u2),
+                self.a_nm * s * pm.mean_re(u2),
+            ],
+            [self.a_nl * p.re(u2), self.a_nm * pm.re(u2)],
         )
     }
 
     /// a, r, e at the lift deviation `dcl` and their d/d(ΔC_L) (spec §4.3).
     pub fn filter_coeffs(&self, dcl: f64) -> FilterCoeffs {
-        let u2 = dcl * dcl;
-        let sr = self.sqrt_r[0] + self.sqrt_r[1] * u2;
-        FilterCoeffs {
-            a: self.a[0] + self.a[1] * u2,
-            r: sr * sr,
-            e: self.e[0] + self.e[1] * u2,
-            da: 2.0 * self.a[1] * dcl,
-            dr: 4.0 * sr * self.sqrt_r[1] * dcl,
-            de: 2.0 * self.e[1] * dcl,
-        }
+        FilterCoeffs::of_laws(self.a, self.sqrt_r, self.e, dcl)
+    }
+
+    /// The moment state's a, r, e at the lift deviation `dcl` (`aero.stall.moment`, default
+    /// the lift's) and their d/d(ΔC_L) (spec §4.3).
+    pub fn moment_filter_coeffs(&self, dcl: f64) -> FilterCoeffs {
+        FilterCoeffs::of_laws(self.moment_a, self.moment_sqrt_r, self.moment_e, dcl)
     }
 
     /// Static lift C_Ls = a_0L α − ΔC_L(α) (spec §4.3).
@@ -435,7 +516,7 @@ impl AeroParams {
             return StallPoint::default();
         }
         if let Some(p) = self.active_polar() {
-            let pt = p.eval(&self.re_polys(), alpha);
+            let pt = p.eval_split(&self.re_polys(), &self.re_polys_moment(), alpha);
             return StallPoint {
                 dcl: pt.dcl,
                 dcl_da: pt.dcl_da,
@@ -468,6 +549,10 @@ impl AeroParams {
             moment_tau_sigma: tau * self.moment.sigma,
             moment_lag: self.states_per_strip() > X_M,
             polys: self.re_polys(),
+            polys_m: self.re_polys_moment(),
+            split_polys: self.re_polys_moment() != self.re_polys(),
+            split_filter: self.moment_a != self.a || self.moment_sqrt_r != self.sqrt_r,
+            stall_rate: self.stall_rate(tau),
         }
     }
 
@@ -564,12 +649,19 @@ impl AeroParams {
             L::splat(m.alpha) * (L::splat(m.a0) * alpha + L::splat(k.moment_tau_sigma) * theta_dot)
         };
 
+        // The stall deficit's angle (`aero.stall.angle_point`); the attached part above uses α.
+        let alpha_s = if k.stall_rate == 0.0 {
+            alpha
+        } else {
+            alpha + L::splat(k.stall_rate) * theta_dot
+        };
+        let polys_m = if k.split_polys { &k.polys_m } else { &k.polys };
         let (dcl, dcm, gamma) = match self.active_polar() {
             // A tabulated polar: exact per segment, lane by lane (the segments differ).
             Some(p) => {
                 let mut pts = [PolarPoint::default(); MAX_LANES];
                 for (l, pt) in pts.iter_mut().enumerate().take(L::LANES) {
-                    *pt = p.eval(&k.polys, alpha.lane(l));
+                    *pt = p.eval_split(&k.polys, polys_m, alpha_s.lane(l));
                 }
                 (
                     L::from_fn(|l| pts[l].dcl) * stall,
@@ -583,15 +675,21 @@ impl AeroParams {
             None => {
                 // ΔC_z = a_nz s and Γ_z = a_nz s · mean(r e) with s the excess over the
                 // breakpoint (spec §4.4, §4.5), all zero where stall is not gated in.
-                let s = self.excess_lanes(alpha) * stall;
+                let s = self.excess_lanes(alpha_s) * stall;
                 let (dcl, dcm) = (L::splat(self.a_nl) * s, L::splat(self.a_nm) * s);
-                let mean_re = k.polys.mean_re(dcl * dcl);
+                let u2 = dcl * dcl;
+                let mean_re = k.polys.mean_re(u2);
+                let mean_re_m = if k.split_polys {
+                    k.polys_m.mean_re(u2)
+                } else {
+                    mean_re
+                };
                 (
                     dcl,
                     dcm,
                     [
                         L::splat(self.a_nl) * s * mean_re,
-                        L::splat(self.a_nm) * s * mean_re,
+                        L::splat(self.a_nm) * s * mean_re_m,
                     ],
                 )
             }
@@ -601,9 +699,22 @@ impl AeroParams {
         let a = L::splat(self.a[0]) + L::splat(self.a[1]) * u2;
         let sr = L::splat(self.sqrt_r[0]) + L::splat(self.sqrt_r[1]) * u2;
         let r = sr * sr;
+        // The moment's own a, r laws (`aero.stall.moment`), by default the lift's.
+        let (a_m, r_m) = if k.split_filter {
+            let srm = L::splat(self.moment_sqrt_r[0]) + L::splat(self.moment_sqrt_r[1]) * u2;
+            (
+                L::splat(self.moment_a[0]) + L::splat(self.moment_a[1]) * u2,
+                srm * srm,
+            )
+        } else {
+            (a, r)
+        };
         // τ_f Ċ_z2 = p_z − Γ_z, τ_f ṗ_z = −a (p_z − Γ_z) − r C_z2 − r ΔC_z (spec §4.5, τ_f of §4.4).
         let inv_tf = L::splat(k.inv_tf);
-        for (c2, p, dc, g) in [(C_L2, P_L, dcl, gamma[0]), (C_M2, P_M, dcm, gamma[1])] {
+        for (c2, p, dc, g, a, r) in [
+            (C_L2, P_L, dcl, gamma[0], a, r),
+            (C_M2, P_M, dcm, gamma[1], a_m, r_m),
+        ] {
             let q = state[p] - g;
             dstate[c2] = q * inv_tf;
             dstate[p] = (-a * q - r * (state[c2] + dc)) * inv_tf;
@@ -617,12 +728,29 @@ impl AeroParams {
     }
 
     /// Analytic Jacobian of [`strip_rhs`](Self::strip_rhs) with respect to
-    /// [α, θ̇, s0..s5]. At the stall breakpoint the unstalled-side slope is used. The
-    /// equations are linear in θ̇, so the Jacobian does not depend on it.
+    /// [α, θ̇, s0..s5] at θ̇ = 0: exact at any θ̇ when the stall deficit is evaluated at the
+    /// model's α (`aero.stall.angle_point` of the reference point; the equations are then
+    /// linear in θ̇), else use [`strip_jacobian_at`](Self::strip_jacobian_at).
     pub fn strip_jacobian(
         &self,
         tau: f64,
         alpha: f64,
+        gate: bool,
+        state: &[f64],
+        out: &mut StripJacobian,
+    ) {
+        self.strip_jacobian_at(tau, alpha, 0.0, gate, state, out);
+    }
+
+    /// Analytic Jacobian of [`strip_rhs`](Self::strip_rhs) with respect to [α, θ̇, s0..s5]
+    /// at (α, θ̇). At the stall breakpoint the unstalled-side slope is used. The stall rows
+    /// see α_s = α + stall_arm θ̇/U (`aero.stall.angle_point`), so their θ̇ column is
+    /// stall_arm/U times their α column.
+    pub fn strip_jacobian_at(
+        &self,
+        tau: f64,
+        alpha: f64,
+        theta_dot: f64,
         gate: bool,
         state: &[f64],
         out: &mut StripJacobian,
@@ -640,15 +768,31 @@ impl AeroParams {
         out.d_coeffs[ROW_CM2][COL_STATE + C_M2] = 1.0;
 
         let tf = tau * self.filter_time_scale;
-        let st = self.stall_point(alpha, gate);
-        let fc = self.filter_coeffs(st.dcl);
-        // a and r depend on α through u = ΔC_L(α).
-        let da_dalpha = fc.da * st.dcl_da;
-        let dr_dalpha = fc.dr * st.dcl_da;
-        for (c2, p, dc, dc_da, g, dg) in [
-            (C_L2, P_L, st.dcl, st.dcl_da, st.gamma[0], st.dgamma[0]),
-            (C_M2, P_M, st.dcm, st.dcm_da, st.gamma[1], st.dgamma[1]),
+        let st = self.stall_point(self.stall_angle(tau, alpha, theta_dot), gate);
+        let rate = self.stall_rate(tau);
+        for (c2, p, dc, dc_da, g, dg, fc) in [
+            (
+                C_L2,
+                P_L,
+                st.dcl,
+                st.dcl_da,
+                st.gamma[0],
+                st.dgamma[0],
+                self.filter_coeffs(st.dcl),
+            ),
+            (
+                C_M2,
+                P_M,
+                st.dcm,
+                st.dcm_da,
+                st.gamma[1],
+                st.dgamma[1],
+                self.moment_filter_coeffs(st.dcl),
+            ),
         ] {
+            // a and r depend on α through u = ΔC_L(α).
+            let da_dalpha = fc.da * st.dcl_da;
+            let dr_dalpha = fc.dr * st.dcl_da;
             let q = state[p] - g;
             out.d_state[c2][COL_ALPHA] = -dg / tf;
             out.d_state[c2][COL_STATE + p] = 1.0 / tf;
@@ -656,6 +800,11 @@ impl AeroParams {
                 (-da_dalpha * q + fc.a * dg - dr_dalpha * (state[c2] + dc) - fc.r * dc_da) / tf;
             out.d_state[p][COL_STATE + p] = -fc.a / tf;
             out.d_state[p][COL_STATE + c2] = -fc.r / tf;
+            // ∂α_s/∂θ̇ = stall_arm/U; these rows have no other θ̇ dependence.
+            if rate != 0.0 {
+                out.d_state[c2][COL_THETA_DOT] = rate * out.d_state[c2][COL_ALPHA];
+                out.d_state[p][COL_THETA_DOT] = rate * out.d_state[p][COL_ALPHA];
+            }
         }
     }
 

@@ -116,6 +116,18 @@ impl PolarDeficit {
         tolerance: f64,
         polys: &RePolys,
     ) -> Result<PolarDeficit, PolarError> {
+        PolarDeficit::new_split(rows, a0, symmetric, tolerance, [polys, polys])
+    }
+
+    /// [`new`](Self::new) with Γ_L and Γ_M from their own r e integrands `polys` = [lift,
+    /// moment] (`aero.stall.moment`: the moment state's own √r, e laws).
+    pub fn new_split(
+        rows: &[[f64; 3]],
+        a0: [f64; 2],
+        symmetric: bool,
+        tolerance: f64,
+        polys: [&RePolys; 2],
+    ) -> Result<PolarDeficit, PolarError> {
         if rows.len() < 2 {
             return Err(err(None, "needs at least two rows [alpha_deg, cl, cm]"));
         }
@@ -240,14 +252,14 @@ impl PolarDeficit {
         // linear, so ∫ r e(ΔC_L) dΔC_z = m_z Δα R[u_a, u_b].
         let mut g = [vec![0.0; n], vec![0.0; n]];
         for j in jh..n - 1 {
-            let dr = divided_re(polys, d[0][j], d[0][j + 1]);
             for z in 0..2 {
+                let dr = divided_re(polys[z], d[0][j], d[0][j + 1]);
                 g[z][j + 1] = g[z][j] + m[z][j] * (knots[j + 1] - knots[j]) * dr;
             }
         }
         for j in (1..=jl).rev() {
-            let dr = divided_re(polys, d[0][j], d[0][j - 1]);
             for z in 0..2 {
+                let dr = divided_re(polys[z], d[0][j], d[0][j - 1]);
                 g[z][j - 1] = g[z][j] + m[z][j - 1] * (knots[j - 1] - knots[j]) * dr;
             }
         }
@@ -318,6 +330,12 @@ impl PolarDeficit {
     /// ΔC, Γ and their α-derivatives at α (spec §4.3–§4.5); zeros for a non-finite α (as the
     /// single breakpoint's comparisons give it).
     pub fn eval(&self, polys: &RePolys, alpha: f64) -> PolarPoint {
+        self.eval_split(polys, polys, alpha)
+    }
+
+    /// [`eval`](Self::eval) with Γ_M from the moment's own r e integrand `moment` (build the
+    /// deficit with [`new_split`](Self::new_split) and the same pair).
+    pub fn eval_split(&self, polys: &RePolys, moment: &RePolys, alpha: f64) -> PolarPoint {
         if !alpha.is_finite() {
             return PolarPoint::default();
         }
@@ -332,6 +350,12 @@ impl PolarDeficit {
         let u = ua + self.m[0][j] * dx;
         let dr = divided_re(polys, ua, u);
         let re = polys.re(u * u);
+        // The same integrand by default: skip the second evaluation.
+        let (dr_m, re_m) = if std::ptr::eq(polys, moment) {
+            (dr, re)
+        } else {
+            (divided_re(moment, ua, u), moment.re(u * u))
+        };
         let [ml, mm] = [self.m[0][j], self.m[1][j]];
         PolarPoint {
             dcl: sign * u,
@@ -340,9 +364,9 @@ impl PolarDeficit {
             dcm_da: mm,
             gamma: [
                 sign * (self.g[0][j] + ml * dx * dr),
-                sign * (self.g[1][j] + mm * dx * dr),
+                sign * (self.g[1][j] + mm * dx * dr_m),
             ],
-            dgamma: [ml * re, mm * re],
+            dgamma: [ml * re, mm * re_m],
         }
     }
 

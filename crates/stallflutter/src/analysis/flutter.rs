@@ -713,7 +713,7 @@ pub fn flutter_matrix(model: &Model, x: &[f64], omega: f64) -> faer::Mat<c64> {
             };
             let alpha_hat = phi_hat - c64::new(0.0, omega) * nrow[col] / u;
             let (cl1, cm1) = attached_phasors(a, kred, alpha_hat, phi_hat);
-            let stall = a.stall_response(kred, alpha0, alpha_hat * eps);
+            let stall = a.stall_response_at(kred, alpha0, alpha_hat * eps, phi_hat * eps);
             let (cl2, cm2) = (stall.cl2_hat / eps, stall.cm2_hat / eps);
             let lift = qc * (cl1 + cl2);
             let mom = qc * (c * (cm1 + cm2) + a.e_q * cl1 + a.e_s * cl2);

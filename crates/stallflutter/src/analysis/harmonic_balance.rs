@@ -232,7 +232,7 @@ impl ClassicalHb {
             let vn_hat: C64 = C64::new(0.0, omega) * (0..n).map(|j| nrow[j] * xh[j]).sum::<C64>();
             let alpha_hat = phi_hat - vn_hat / u;
             let (cl1_hat, cm1_hat) = attached_phasors(a, kred, alpha_hat, phi_hat);
-            let stall = a.stall_response(kred, alpha0, alpha_hat);
+            let stall = a.stall_response_at(kred, alpha0, alpha_hat, phi_hat);
             let cl1_0 = a.lift.a0 * alpha0;
             let cm1_0 = a.moment.a0 * alpha0;
             let lift0 = qc * (cl1_0 + stall.cl2_0);

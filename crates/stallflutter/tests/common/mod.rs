@@ -3,8 +3,9 @@
 use stallflutter::model::Model;
 
 /// Case overrides that exercise every branch of the strip Jacobian: a moment break with the
-/// literal deficit, the cubic structure with the elastic-axis angle, and the lag states.
-pub const JACOBIAN_VARIANTS: [&[&str]; 3] = [
+/// literal deficit, the cubic structure with the elastic-axis angle, the lag states, and the
+/// moment's own stall laws with the deficit at the three-quarter chord (θ̇ columns, issue 13).
+pub const JACOBIAN_VARIANTS: [&[&str]; 4] = [
     &[
         "aero.stall.moment_slope=0.7",
         "aero.stall.deficit_moment_reference=quarter-chord",
@@ -17,6 +18,14 @@ pub const JACOBIAN_VARIANTS: [&[&str]; 3] = [
         "aero.lift.lambda=0.2",
         "aero.moment.lambda=0.3",
         "aero.moment.alpha=0.6",
+    ],
+    &[
+        "aero.stall.moment_slope=0.5",
+        "aero.stall.deficit_moment_reference=quarter-chord",
+        "aero.stall.moment.a=[0.5, 0.05]",
+        "aero.stall.moment.sqrt_r=[0.3, 0.05]",
+        "aero.stall.moment.e=[3.0, -0.6]",
+        "aero.stall.angle_point=three-quarter-chord",
     ],
 ];
 
