@@ -47,7 +47,7 @@ macro_rules! usage_ensure {
     about = "Flutter, limit cycles and hysteresis of very flexible wings (Tang & Dowell 2002)"
 )]
 struct Cli {
-    /// Built-in case name (tang-dowell, tang-dowell-reference, goland, hale) or path to a case file (TOML).
+    /// Built-in case name (tang-dowell, tang-dowell-reference, tang-dowell-mechanism, goland, hale) or path to a case file (TOML).
     #[arg(long, global = true)]
     case: Option<String>,
     /// Override a case key: section.key=value (repeatable).

@@ -14,6 +14,9 @@ use toml::Value;
 pub const TANG_DOWELL_TOML: &str = include_str!("../cases/tang-dowell.toml");
 /// The reference LCO configuration (interim data, spec §4.4): an overlay on the built-in case.
 pub const TANG_DOWELL_REFERENCE_TOML: &str = include_str!("../cases/tang-dowell-reference.toml");
+/// The mechanism variant (issue 13): the literal stall model with a non-physical constant
+/// lead e0 in the e-term, an overlay on the built-in case.
+pub const TANG_DOWELL_MECHANISM_TOML: &str = include_str!("../cases/tang-dowell-mechanism.toml");
 /// The Goland wing, also shipped as `examples/goland.toml`.
 pub const GOLAND_TOML: &str = include_str!("../../../examples/goland.toml");
 /// The HALE wing of Patil, Hodges & Cesnik (J. Aircraft 38(1), 2001), wing alone.
@@ -28,6 +31,10 @@ pub const MAX_STRIPS: usize = 400;
 #[serde(deny_unknown_fields)]
 pub struct Case {
     pub name: String,
+    /// What a person must know about the case before using its results, printed by the
+    /// report (e.g. that a built-in variant is non-physical: `tang-dowell-mechanism`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
     pub wing: Wing,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tip_body: Option<TipBody>,
@@ -206,6 +213,51 @@ impl EForm {
     }
 }
 
+/// The angle of attack at which the static stall deficit ΔC(α), Γ(α) and the a, r, e laws are
+/// evaluated (spec §4.4, issue 13); the attached part always uses the α of
+/// `aero.angle_reference` (spec §4.1).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AnglePoint {
+    /// The α of `aero.angle_reference` (the released behaviour).
+    #[default]
+    AngleReference,
+    /// α at the quarter chord: α_{1/4} = θ − (ẇ + e_q φ̇)/U.
+    QuarterChord,
+    /// α at the three-quarter chord, what the attached circulatory lift sees:
+    /// α_{3/4} = α_{1/4} + b φ̇/U.
+    ThreeQuarterChord,
+}
+
+impl AnglePoint {
+    fn is_default(&self) -> bool {
+        *self == AnglePoint::AngleReference
+    }
+}
+
+/// Separate stall-filter laws for the moment state C_M2 (spec §4.2–§4.3, issue 13): each a
+/// function of the lift deficit ΔC_L as the lift's; a law left out is the lift's (Table 1
+/// shares them).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MomentStall {
+    /// a_M = a0 + a2 ΔC_L²; default `aero.stall.a`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub a: Option<[f64; 2]>,
+    /// √r_M = r0 + r2 ΔC_L²; default `aero.stall.sqrt_r`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sqrt_r: Option<[f64; 2]>,
+    /// e_M = e0 + e2 ΔC_L²; default `aero.stall.e`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub e: Option<[f64; 2]>,
+}
+
+impl MomentStall {
+    fn is_default(&self) -> bool {
+        *self == MomentStall::default()
+    }
+}
+
 /// Stall part of the ONERA model (spec §4.4–§4.7).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -243,6 +295,13 @@ pub struct Stall {
     /// The e-term form; default Table 1's.
     #[serde(default, skip_serializing_if = "EForm::is_default")]
     pub e_form: EForm,
+    /// The moment's own stall-filter laws (`aero.stall.moment`); default: the lift's.
+    #[serde(default, skip_serializing_if = "MomentStall::is_default")]
+    pub moment: MomentStall,
+    /// Where the stall deficit's α is taken (`aero.stall.angle_point`); default: the α of
+    /// `aero.angle_reference`.
+    #[serde(default, skip_serializing_if = "AnglePoint::is_default")]
+    pub angle_point: AnglePoint,
 }
 
 /// Default of `aero.stall.polar_tolerance`: a polar's attached rows must give a0 α to 1e-3
@@ -254,17 +313,35 @@ impl Stall {
     pub fn polar_tolerance(&self) -> f64 {
         self.polar_tolerance.unwrap_or(DEFAULT_POLAR_TOLERANCE)
     }
+
+    /// The moment's a law: `moment.a` or the lift's.
+    pub fn moment_a(&self) -> [f64; 2] {
+        self.moment.a.unwrap_or(self.a)
+    }
+
+    /// The moment's √r law: `moment.sqrt_r` or the lift's.
+    pub fn moment_sqrt_r(&self) -> [f64; 2] {
+        self.moment.sqrt_r.unwrap_or(self.sqrt_r)
+    }
+
+    /// The moment's e law: `moment.e` or the lift's.
+    pub fn moment_e(&self) -> [f64; 2] {
+        self.moment.e.unwrap_or(self.e)
+    }
 }
 
 /// Keys of `[aero.stall]` that a case may omit (no built-in case has them): the polar.
 const POLAR_KEY: &str = "aero.stall.polar";
 const POLAR_FILE_KEY: &str = "aero.stall.polar_file";
 const POLAR_TOLERANCE_KEY: &str = "aero.stall.polar_tolerance";
-const OPTIONAL_KEYS: [&str; 4] = [
+const OPTIONAL_KEYS: [&str; 7] = [
+    "note",
     POLAR_KEY,
     POLAR_FILE_KEY,
     POLAR_TOLERANCE_KEY,
     "aero.stall.e_form",
+    "aero.stall.moment",
+    "aero.stall.angle_point",
 ];
 
 impl Case {
@@ -277,6 +354,12 @@ impl Case {
     /// data the spec's independent numbers were measured with (spec §4.4).
     pub fn tang_dowell_reference() -> Case {
         load(Some("tang-dowell-reference"), &[]).expect("the built-in case is valid")
+    }
+
+    /// The mechanism variant of issue 13 (non-physical, labelled so in its `note`): the
+    /// literal stall model (deficit at c/4, no moment break) with a constant lead e0 = 4.
+    pub fn tang_dowell_mechanism() -> Case {
+        load(Some("tang-dowell-mechanism"), &[]).expect("the built-in case is valid")
     }
 
     /// Whether the case is the Tang–Dowell wing: its wing and tip body are the built-in
@@ -355,10 +438,11 @@ impl CaseError {
 }
 
 /// Names of the built-in cases, with their TOML.
-pub fn builtin_cases() -> [(&'static str, &'static str); 4] {
+pub fn builtin_cases() -> [(&'static str, &'static str); 5] {
     [
         ("tang-dowell", TANG_DOWELL_TOML),
         ("tang-dowell-reference", TANG_DOWELL_REFERENCE_TOML),
+        ("tang-dowell-mechanism", TANG_DOWELL_MECHANISM_TOML),
         ("goland", GOLAND_TOML),
         ("hale", HALE_TOML),
     ]
@@ -454,6 +538,7 @@ fn parse_doc(origin: &str, text: &str) -> Result<toml::Table, CaseError> {
 fn schema() -> toml::Table {
     let mut t = parse_doc("built-in tang-dowell", TANG_DOWELL_TOML)
         .expect("the built-in case is valid TOML");
+    t.insert("note".into(), Value::String(String::new()));
     // The optional polar keys, with values of their types.
     if let Some(Value::Table(stall)) = t
         .get_mut("aero")
@@ -467,6 +552,18 @@ fn schema() -> toml::Table {
             Value::Float(DEFAULT_POLAR_TOLERANCE),
         );
         stall.insert("e_form".into(), Value::String("table-1".into()));
+        stall.insert(
+            "angle_point".into(),
+            Value::String("angle-reference".into()),
+        );
+        // The moment's laws, with the lift's values as their types.
+        let mut moment = toml::Table::new();
+        for k in ["a", "sqrt_r", "e"] {
+            if let Some(v) = stall.get(k) {
+                moment.insert(k.into(), v.clone());
+            }
+        }
+        stall.insert("moment".into(), Value::Table(moment));
     }
     t
 }
@@ -724,6 +821,10 @@ const CHOICES: &[(&str, &[&str])] = &[
     ("aero.stall.model", &["onera", "none"]),
     ("aero.stall.e_form", &["table-1", "tran-petot"]),
     (
+        "aero.stall.angle_point",
+        &["angle-reference", "quarter-chord", "three-quarter-chord"],
+    ),
+    (
         "aero.stall.deficit_moment_reference",
         &["quarter-chord", "elastic-axis"],
     ),
@@ -907,8 +1008,9 @@ fn apply_override(
                 hint: format!(" (`{key}` is a key, not a section)"),
             });
         };
-        if key == "analysis" && !table.contains_key(*part) {
-            // `--set analysis.x=..` on a case without speed ranges gives it only that range.
+        if (key == "analysis" || key == "aero.stall.moment") && !table.contains_key(*part) {
+            // `--set analysis.x=..` on a case without speed ranges gives it only that range;
+            // the moment's stall laws are each optional (the lift's by default).
             table.insert(part.to_string(), Value::Table(toml::Table::new()));
         }
         let Some(entry) = table.get_mut(*part) else {
@@ -1069,6 +1171,12 @@ pub const RANGES: &[KeyRange] = &[
     range("aero.stall.sqrt_r[1]", -1e6, 1e6, ""),
     range("aero.stall.e[0]", -1e6, 1e6, ""),
     range("aero.stall.e[1]", -1e6, 1e6, ""),
+    positive_up_to("aero.stall.moment.a[0]", 1e6, ""),
+    range("aero.stall.moment.a[1]", 0.0, 1e6, ""),
+    positive_up_to("aero.stall.moment.sqrt_r[0]", 1e6, ""),
+    range("aero.stall.moment.sqrt_r[1]", -1e6, 1e6, ""),
+    range("aero.stall.moment.e[0]", -1e6, 1e6, ""),
+    range("aero.stall.moment.e[1]", -1e6, 1e6, ""),
 ];
 
 /// Every number of the case with its key, in the order of [`RANGES`].
@@ -1130,6 +1238,25 @@ pub fn numbers(c: &Case) -> Vec<(&'static str, f64)> {
         ("aero.stall.e[0]", s.e[0]),
         ("aero.stall.e[1]", s.e[1]),
     ]);
+    // The moment's laws only where the case gives them (else they are the lift's, checked).
+    if let Some([a0, a2]) = s.moment.a {
+        v.extend([
+            ("aero.stall.moment.a[0]", a0),
+            ("aero.stall.moment.a[1]", a2),
+        ]);
+    }
+    if let Some([r0, r2]) = s.moment.sqrt_r {
+        v.extend([
+            ("aero.stall.moment.sqrt_r[0]", r0),
+            ("aero.stall.moment.sqrt_r[1]", r2),
+        ]);
+    }
+    if let Some([e0, e2]) = s.moment.e {
+        v.extend([
+            ("aero.stall.moment.e[0]", e0),
+            ("aero.stall.moment.e[1]", e2),
+        ]);
+    }
     v
 }
 
@@ -1211,6 +1338,7 @@ pub fn validate(c: &Case) -> Result<(), CaseError> {
         }
     }
     validate_polar(c)?;
+    validate_angle_point(c)?;
     if let Some(a) = &c.analysis {
         validate_analysis(a)?;
     }
@@ -1256,6 +1384,31 @@ fn validate_polar(c: &Case) -> Result<(), CaseError> {
         };
         invalid(POLAR_KEY, value, &e.to_string())
     })
+}
+
+/// Whether the stall deficit's α differs from the α of `aero.angle_reference` by a pitch-rate
+/// term (the deficit is evaluated at another chord point, issue 13).
+pub fn stall_angle_moves(c: &Case) -> bool {
+    match c.aero.stall.angle_point {
+        AnglePoint::AngleReference => false,
+        AnglePoint::QuarterChord => c.aero.angle_reference != AngleReference::QuarterChord,
+        AnglePoint::ThreeQuarterChord => true,
+    }
+}
+
+/// The onset gate (spec §4.7) watches the α the model integrates; with the deficit at another
+/// chord point its entry time would be the wrong angle's, so the two are not combined.
+fn validate_angle_point(c: &Case) -> Result<(), CaseError> {
+    let s = &c.aero.stall;
+    if s.model == StallModel::Onera && s.onset_delay_semichords != 0.0 && stall_angle_moves(c) {
+        return Err(invalid(
+            "aero.stall.onset_delay_semichords",
+            s.onset_delay_semichords,
+            "must be 0 when aero.stall.angle_point puts the stall deficit at another chord point \
+             than aero.angle_reference: the onset gate of spec §4.7 watches the reference α",
+        ));
+    }
+    Ok(())
 }
 
 /// Each range: finite, positive start, end not below the start, positive step, bounded count.

@@ -149,6 +149,10 @@ const CASE_REFERENCES: &[(&str, &str)] = &[
         include_str!("../../../data/reference/tang_dowell_reference.toml"),
     ),
     (
+        "tang-dowell-mechanism",
+        include_str!("../../../data/reference/tang_dowell_mechanism.toml"),
+    ),
+    (
         "goland",
         include_str!("../../../data/reference/goland.toml"),
     ),

@@ -297,6 +297,29 @@ impl CalibrationSettings {
         s
     }
 
+    /// The default fit with the stall-dynamics candidates of issue 13 added as choices: a
+    /// constant lead e0 of the e-term (0, the study's 3.5 and 4; e2 = Table 1's −0.6) and the
+    /// moment state's own e law (the lift's, or a moment lead e_M0 = 2). Every lead is a
+    /// physical violation ([`objective::physical_violations`]): Table 1's e is a lag. Nine
+    /// times the default's combinations (hours, not minutes).
+    pub fn with_stall_dynamics_candidates(mut self) -> Self {
+        self.choices.push(Choice {
+            key: "aero.stall.e".into(),
+            options: vec![
+                "[0.0, -0.6]".into(),
+                "[3.5, -0.6]".into(),
+                "[4.0, -0.6]".into(),
+            ],
+            why: "a constant lead e0 of the stall deficit (issue 13; non-physical, the mechanism variant takes 4: docs/calibration.md)".into(),
+        });
+        self.choices.push(Choice {
+            key: "aero.stall.moment.e".into(),
+            options: vec!["[0.0, -0.6]".into(), "[2.0, -0.6]".into()],
+            why: "the moment state's own e law (aero.stall.moment, issue 13): Table 1's, or a lead e_M0 = 2".into(),
+        });
+        self
+    }
+
     fn check(&self) -> Result<(), CalibrationError> {
         let bad = |m: String| Err(CalibrationError::Settings(m));
         for p in &self.parameters {

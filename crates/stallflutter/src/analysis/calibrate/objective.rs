@@ -254,6 +254,18 @@ pub fn physical_violations(case: &Case) -> Vec<String> {
                 "moment break about the quarter chord is nose-up ({qc_break:.3} /rad): a NACA 0012's is nose-down or zero"
             ));
         }
+        // Table 1's e = −0.6 ΔC_L² is a lag of the deficit; a positive constant is a lead,
+        // which neither Table 1 nor dynamic-stall data support (issue 13).
+        for (key, e0) in [
+            ("aero.stall.e", s.e[0]),
+            ("aero.stall.moment.e", s.moment.e.map_or(0.0, |e| e[0])),
+        ] {
+            if e0 > 1e-12 {
+                v.push(format!(
+                    "{key}[0] = {e0} is a phase lead of the stall deficit: Table 1's e is a lag"
+                ));
+            }
+        }
         if (s.filter_time_scale - 1.0).abs() > 1e-12 && (s.filter_time_scale - 2.0).abs() > 1e-12 {
             v.push(format!(
                 "filter_time_scale {} is neither the paper's τ = Ut/b (1) nor the chord-based reduced time (2)",
