@@ -311,6 +311,148 @@ fn esc(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
+/// The three readings side by side (issue 13): one column per reading, one row per number the
+/// tool measured. "none" means the quantity does not exist (no fold, no LCO, no divergence).
+pub fn readings_table(readings: &[crate::analysis::reproduce::Reading]) -> String {
+    use crate::analysis::reproduce::MarchSummary;
+    let band = |b: Option<[f64; 2]>| {
+        b.map(|[lo, hi]| format!("{lo:.2}–{hi:.2} m/s"))
+            .unwrap_or_else(|| "none".into())
+    };
+    let abl = |rd: &crate::analysis::reproduce::Reading, which: Ablation| -> Option<MarchSummary> {
+        rd.ablation
+            .iter()
+            .zip(&rd.ablation_summary)
+            .find(|(r, _)| r.configuration == which)
+            .map(|(_, s)| *s)
+    };
+    type Row<'a> = (
+        &'a str,
+        Box<dyn Fn(&crate::analysis::reproduce::Reading) -> String + 'a>,
+    );
+    let rows: Vec<Row> = vec![
+        (
+            "physically defensible",
+            Box::new(|r| {
+                if r.physical {
+                    "yes".into()
+                } else {
+                    "NO".into()
+                }
+            }),
+        ),
+        (
+            "flutter speed",
+            Box::new(|r| num(r.flutter_speed_m_s, "m/s")),
+        ),
+        (
+            "HB fold",
+            Box::new(|r| match &r.hb_error {
+                Some(_) => "HB failed".into(),
+                None => num(r.hb_fold_m_s, "m/s"),
+            }),
+        ),
+        ("HB band", Box::new(|r| band(r.hb_band_m_s))),
+        (
+            "HB stable tip twist, max",
+            Box::new(|r| num(r.hb_max_stable_tip_twist_deg, "°")),
+        ),
+        (
+            "TM jump up",
+            Box::new(|r| num(r.march_summary.jump_up_m_s, "m/s")),
+        ),
+        (
+            "TM jump down",
+            Box::new(|r| num(r.march_summary.jump_down_m_s, "m/s")),
+        ),
+        (
+            "TM diverges at (going up)",
+            Box::new(|r| num(r.march_summary.diverged_at_m_s, "m/s")),
+        ),
+        (
+            "TM LCO up to",
+            Box::new(|r| num(r.march_summary.lco_up_to_m_s, "m/s")),
+        ),
+        (
+            "TM tip twist RMS, max",
+            Box::new(|r| num(r.march_summary.max_tip_twist_deg, "°")),
+        ),
+        (
+            "TM peak |α|, max",
+            Box::new(|r| num(r.march_summary.max_peak_alpha_deg, "°")),
+        ),
+        (
+            "TM hysteresis below U_F",
+            Box::new(|r| num(r.march_summary.hysteresis_m_s, "m/s")),
+        ),
+        (
+            "stall only: LCO up to",
+            Box::new(move |r| {
+                num(
+                    abl(r, Ablation::StallOnly).and_then(|s| s.lco_up_to_m_s),
+                    "m/s",
+                )
+            }),
+        ),
+        (
+            "stall only: hysteresis below U_F",
+            Box::new(move |r| {
+                num(
+                    abl(r, Ablation::StallOnly).and_then(|s| s.hysteresis_m_s),
+                    "m/s",
+                )
+            }),
+        ),
+        (
+            "stall only: diverges at",
+            Box::new(move |r| {
+                num(
+                    abl(r, Ablation::StallOnly).and_then(|s| s.diverged_at_m_s),
+                    "m/s",
+                )
+            }),
+        ),
+        (
+            "structure only: LCO up to",
+            Box::new(move |r| {
+                num(
+                    abl(r, Ablation::StructuralOnly).and_then(|s| s.lco_up_to_m_s),
+                    "m/s",
+                )
+            }),
+        ),
+        (
+            "structure only: diverges at",
+            Box::new(move |r| {
+                num(
+                    abl(r, Ablation::StructuralOnly).and_then(|s| s.diverged_at_m_s),
+                    "m/s",
+                )
+            }),
+        ),
+    ];
+    let mut header = vec!["quantity"];
+    let names: Vec<String> = readings
+        .iter()
+        .map(|r| {
+            serde_json::to_value(r.reading)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default()
+        })
+        .collect();
+    header.extend(names.iter().map(String::as_str));
+    let body: Vec<Vec<String>> = rows
+        .iter()
+        .map(|(q, f)| {
+            std::iter::once(q.to_string())
+                .chain(readings.iter().map(|r| f(r)))
+                .collect()
+        })
+        .collect();
+    figures::text_table(&header, &body)
+}
+
 /// Write every file and `report.html` into `dir`; returns the comparison table.
 pub fn write(
     dir: &Path,
@@ -364,6 +506,9 @@ pub fn write(
 figure{{margin:1em 0}}svg{{max-width:100%;height:auto}}pre{{background:#f4f4f4;padding:1em;overflow:auto}}</style></head><body>\
 <h1>{heading}</h1>"
     );
+    if let Some(note) = &case.note {
+        let _ = write!(html, "<p><b>Note on this case:</b> {}</p>", esc(note));
+    }
     if paper {
         let _ = write!(html, "<h2>Comparison with the paper</h2><table><tr><th>quantity</th><th>paper</th><th>stallflutter</th><th>difference</th></tr>");
     } else if table.is_empty() {
@@ -390,6 +535,20 @@ figure{{margin:1em 0}}svg{{max-width:100%;height:auto}}pre{{background:#f4f4f4;p
     }
     if let Some(why) = &r.hb_error {
         let _ = write!(html, "<p>Harmonic balance: {}.</p>", esc(why));
+    }
+    if !r.readings.is_empty() {
+        let _ = write!(
+            html,
+            "<h2>Three readings of the stall model</h2><p>Each measured here with the same \
+             settings: flutter, the classical HB branch, the time-marching sweep and the \
+             ablation (docs/calibration.md).</p><pre>{}</pre>",
+            esc(&readings_table(&r.readings))
+        );
+        for rd in &r.readings {
+            if let Some(note) = &rd.note {
+                let _ = write!(html, "<p><b>{}:</b> {}</p>", esc(&rd.label), esc(note));
+            }
+        }
     }
     let svg =
         |name: &str| std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap_or_default();

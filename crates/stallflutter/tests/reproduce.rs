@@ -1,7 +1,8 @@
 //! End to end: `reproduce` at reduced resolution writes a complete comparison table, every
 //! figure as a valid SVG and PNG, and a self-contained report.
 
-use stallflutter::analysis::reproduce::{reproduce, ReproduceSettings};
+use stallflutter::analysis::reproduce::{reproduce, ReadingKind, ReproduceSettings};
+use stallflutter::analysis::sweep::Ablation;
 use stallflutter::case::Case;
 use stallflutter::report;
 use stallflutter::Wing;
@@ -15,6 +16,36 @@ fn quick_reproduction_writes_a_complete_report() {
         &|_| {},
     )
     .unwrap();
+    // The three readings of issue 13, against independent statements: the literal model's HB
+    // branch has no fold and no stable part (spec §4.4, independent implementation); the
+    // mechanism variant's fold is the identification study's 33.11 m/s (an experimental build,
+    // shared/notes/stall_identification.md) and its structure alone gives no LCO (the paper).
+    let kinds: Vec<ReadingKind> = r.readings.iter().map(|x| x.reading).collect();
+    assert_eq!(
+        kinds,
+        [
+            ReadingKind::Literal,
+            ReadingKind::Calibrated,
+            ReadingKind::Mechanism
+        ]
+    );
+    let [lit, _, mech] = &r.readings[..] else {
+        unreachable!()
+    };
+    let lit_hb = lit.hb.as_ref().expect("literal HB branch");
+    assert!(lit_hb.folds.is_empty() && lit_hb.branch.iter().all(|p| !p.stable));
+    assert!(lit.physical && !mech.physical);
+    assert!(mech.note.as_deref().unwrap().contains("non-physical"));
+    let fold = mech.hb_fold_m_s.expect("mechanism fold");
+    assert!((fold - 33.11).abs() < 0.02, "mechanism fold {fold}");
+    let structural = mech
+        .ablation
+        .iter()
+        .zip(&mech.ablation_summary)
+        .find(|(a, _)| a.configuration == Ablation::StructuralOnly)
+        .unwrap()
+        .1;
+    assert_eq!(structural.lco_up_to_m_s, None);
     let dir = tempfile::tempdir().unwrap();
     let table = report::write(dir.path(), &r, report::DEVIATIONS_HTML).unwrap();
     // Every number the paper states (reference file) has a row: static zero crossing, flutter,
@@ -61,6 +92,7 @@ fn quick_reproduction_writes_a_complete_report() {
         "literal_model_hb",
     ];
     let html = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
+    assert!(html.contains("Three readings of the stall model"));
     for f in figures {
         let svg = std::fs::read_to_string(dir.path().join(format!("{f}.svg"))).unwrap();
         let start = svg

@@ -3,6 +3,11 @@
 //! literal stall model beside the configured one, and a root-angle study (the hysteresis map
 //! the paper only mentions). Independent parts run in parallel.
 //!
+//! On the paper's wing, three readings of the stall model run side by side ([`Reading`],
+//! issue 13): the literal model (deficit at c/4), the case as given (the calibrated default
+//! for `tang-dowell`) and the non-physical mechanism variant (`tang-dowell-mechanism`), each
+//! with its flutter point, classical HB branch, time-marching sweep and ablation.
+//!
 //! On any case, only the analyses that apply to it run ([`Applies`]): an LCO branch and a
 //! root-angle study need a nonlinearity, the ablation needs both, the literal stall model needs
 //! stall; the speeds come from the case's `[analysis]` section or the flutter search
@@ -16,7 +21,7 @@ use crate::analysis::statics::{self, StaticResult, StaticSettings};
 use crate::analysis::sweep::{
     self, AblationRow, Direction, SweepError, SweepResult, SweepSettings,
 };
-use crate::analysis::time_march::MarchSettings;
+use crate::analysis::time_march::{MarchSettings, Response};
 use crate::case::{Case, DeficitMomentReference, Nonlinearity, StallModel};
 use crate::model::Wing;
 use serde::Serialize;
@@ -211,6 +216,233 @@ pub struct Reproduction {
     pub ablation: Vec<AblationRow>,
     pub literal: Option<LiteralModel>,
     pub root_angle: Vec<RootAnglePoint>,
+    /// The three readings of the stall model on the paper's wing (issue 13); empty on other
+    /// wings or when the ablation does not apply.
+    pub readings: Vec<Reading>,
+}
+
+/// Which reading of the paper's stall model (issue 13).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReadingKind {
+    /// The paper's text read literally: the stall lift deficit at the quarter chord.
+    Literal,
+    /// The case as run (for `tang-dowell` the calibrated default, deficit at the EA).
+    Calibrated,
+    /// The literal model with the constant lead e0 of `tang-dowell-mechanism` (non-physical).
+    Mechanism,
+}
+
+/// One reading measured by the tool: flutter, the classical HB branch, the time-marching
+/// sweep and the ablation (spec §6.2–§6.6), with the numbers the report's table shows.
+#[derive(Debug, Clone, Serialize)]
+pub struct Reading {
+    /// Which reading.
+    pub reading: ReadingKind,
+    /// What the reading is, for a person.
+    pub label: String,
+    /// Whether the reading is physically defensible (docs/calibration.md).
+    pub physical: bool,
+    /// The case's `note` (the mechanism variant says it is non-physical).
+    pub note: Option<String>,
+    /// The `[aero.stall]` keys of the reading, as TOML.
+    pub stall_toml: String,
+    /// Linear flutter speed (m/s, spec §6.2).
+    pub flutter_speed_m_s: Option<f64>,
+    /// Linear flutter frequency (Hz).
+    pub flutter_frequency_hz: Option<f64>,
+    /// Classical HB branch (spec §6.3a); `hb_error` when it failed.
+    pub hb: Option<LcoBranch>,
+    /// Why the HB branch failed, if it did.
+    pub hb_error: Option<String>,
+    /// First fold of the HB branch (m/s).
+    pub hb_fold_m_s: Option<f64>,
+    /// HB coexistence band (m/s).
+    pub hb_band_m_s: Option<[f64; 2]>,
+    /// Largest tip twist RMS of a stable HB point (degrees).
+    pub hb_max_stable_tip_twist_deg: Option<f64>,
+    /// The time-marching sweep (the paper's protocol, `ReproduceSettings::march`).
+    pub march: SweepResult,
+    /// The sweep in numbers.
+    pub march_summary: MarchSummary,
+    /// Both / stall only / structure only (`ReproduceSettings::ablation`, spec §6.6).
+    pub ablation: Vec<AblationRow>,
+    /// [`MarchSummary`] of each ablation row, in the order of `ablation`.
+    pub ablation_summary: Vec<MarchSummary>,
+}
+
+/// What a sweep shows, in numbers (spec §6.5): the jumps, where it first diverges going up,
+/// the largest sustained LCO, and whether an LCO persists below the flutter speed going down
+/// (hysteresis).
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct MarchSummary {
+    /// First LCO speed going up (the sweep's jump rule).
+    pub jump_up_m_s: Option<f64>,
+    /// Last LCO speed going down.
+    pub jump_down_m_s: Option<f64>,
+    /// First diverged speed going up (none: bounded over the sweep).
+    pub diverged_at_m_s: Option<f64>,
+    /// Highest speed with a sustained LCO (either direction).
+    pub lco_up_to_m_s: Option<f64>,
+    /// Largest tip twist RMS of a sustained LCO (degrees).
+    pub max_tip_twist_deg: Option<f64>,
+    /// Largest peak |α| of a sustained LCO (degrees).
+    pub max_peak_alpha_deg: Option<f64>,
+    /// U_F − lowest sustained LCO speed going down, when that lies below U_F (m/s).
+    pub hysteresis_m_s: Option<f64>,
+}
+
+impl MarchSummary {
+    /// The summary of `r` for a configuration whose flutter speed is `flutter_m_s`.
+    pub fn of(r: &SweepResult, flutter_m_s: Option<f64>) -> MarchSummary {
+        let lco = || {
+            r.up.iter()
+                .chain(&r.down)
+                .filter(|m| m.state == Response::Lco)
+        };
+        let max = |f: &dyn Fn(&crate::analysis::time_march::MarchRecord) -> f64| {
+            lco().map(f).filter(|v| v.is_finite()).reduce(f64::max)
+        };
+        let lowest_down = r
+            .down
+            .iter()
+            .filter(|m| m.state == Response::Lco)
+            .map(|m| m.speed_m_s)
+            .reduce(f64::min);
+        MarchSummary {
+            jump_up_m_s: r.jump_up_m_s,
+            jump_down_m_s: r.jump_down_m_s,
+            diverged_at_m_s: r
+                .up
+                .iter()
+                .find(|m| m.state == Response::Diverged)
+                .map(|m| m.speed_m_s),
+            lco_up_to_m_s: max(&|m| m.speed_m_s),
+            max_tip_twist_deg: max(&|m| m.rms_tip_twist_deg),
+            max_peak_alpha_deg: max(&|m| m.peak_alpha_deg),
+            hysteresis_m_s: match (flutter_m_s, lowest_down) {
+                (Some(uf), Some(lo)) if lo < uf => Some(uf - lo),
+                _ => None,
+            },
+        }
+    }
+}
+
+/// The mechanism variant of `case` (issue 13): its damping and `[aero.stall]` replaced by the
+/// built-in `tang-dowell-mechanism`'s, with that case's `note` (non-physical).
+pub fn mechanism(case: &Case) -> Case {
+    let m = Case::tang_dowell_mechanism();
+    let mut c = case.clone();
+    c.damping = m.damping;
+    c.aero.stall = m.aero.stall;
+    c.note = m.note;
+    c
+}
+
+/// The `[aero.stall]` keys of a case as TOML (what distinguishes the readings).
+fn stall_toml(case: &Case) -> String {
+    toml::to_string(&case.aero.stall).unwrap_or_default()
+}
+
+/// Measure one reading: flutter and the HB branch beside the sweep and the ablation.
+fn reading(
+    kind: ReadingKind,
+    case: Case,
+    settings: &ReproduceSettings,
+    hb_settings: &ClassicalSettings,
+) -> Result<Reading, ReproduceError> {
+    let wing = Wing::new(&case)?;
+    let ((fl, hb), (march, ablation)) = rayon::join(
+        || {
+            rayon::join(
+                || flutter::sweep(&wing, &settings.flutter_speeds, &FlutterSettings::default()),
+                || classical_branch(&wing, hb_settings),
+            )
+        },
+        || {
+            rayon::join(
+                || sweep::run(&wing, &settings.march, None, false, &|_| {}),
+                || sweep::ablation(&wing, &settings.ablation, None, false, &|_, _| {}),
+            )
+        },
+    );
+    let fl = fl?;
+    let march = march?.without_states();
+    let ablation: Vec<AblationRow> = ablation?
+        .into_iter()
+        .map(|r| AblationRow {
+            result: r.result.without_states(),
+            ..r
+        })
+        .collect();
+    Ok(assemble_reading(
+        kind,
+        &case,
+        &fl,
+        hb.map_err(|e| e.to_string()),
+        march,
+        ablation,
+    ))
+}
+
+fn assemble_reading(
+    kind: ReadingKind,
+    case: &Case,
+    fl: &FlutterResult,
+    hb: Result<LcoBranch, String>,
+    march: SweepResult,
+    ablation: Vec<AblationRow>,
+) -> Reading {
+    let uf = fl.flutter_speed_m_s;
+    let (label, physical) = match kind {
+        ReadingKind::Literal => (
+            "literal: the stall lift deficit at the quarter chord (the paper's text)",
+            true,
+        ),
+        ReadingKind::Calibrated => (
+            "the case as run (tang-dowell: the calibrated default, deficit at the elastic axis)",
+            case.aero.stall.deficit_moment_reference == DeficitMomentReference::QuarterChord
+                && case.note.is_none(),
+        ),
+        ReadingKind::Mechanism => (
+            "mechanism variant: the literal model with a constant lead e0 (tang-dowell-mechanism)",
+            false,
+        ),
+    };
+    let (hb, hb_error) = match hb {
+        Ok(b) => (Some(b), None),
+        Err(e) => (None, Some(e)),
+    };
+    let ablation_summary = ablation
+        .iter()
+        .map(|r| MarchSummary::of(&r.result, uf))
+        .collect();
+    Reading {
+        reading: kind,
+        label: label.to_string(),
+        physical,
+        note: case.note.clone(),
+        stall_toml: stall_toml(case),
+        flutter_speed_m_s: uf,
+        flutter_frequency_hz: fl.flutter_frequency_hz,
+        hb_fold_m_s: hb
+            .as_ref()
+            .and_then(|b| b.folds.first().map(|f| f.speed_m_s)),
+        hb_band_m_s: hb.as_ref().and_then(|b| b.coexistence_m_s),
+        hb_max_stable_tip_twist_deg: hb.as_ref().and_then(|b| {
+            b.branch
+                .iter()
+                .filter(|p| p.stable)
+                .map(|p| p.rms_tip_twist_deg)
+                .reduce(f64::max)
+        }),
+        hb,
+        hb_error,
+        march_summary: MarchSummary::of(&march, uf),
+        march,
+        ablation,
+        ablation_summary,
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -359,6 +591,41 @@ pub fn reproduce(
     );
     let (statics, flutter, hb, hb_error, lit_hb, root_angle) = frequency_domain?;
     let (march, ablation, lit_march) = time_domain?;
+    // The three readings on the paper's wing: the case's own results are its reading.
+    let readings = if applies.ablation && crate::reference::has_paper_values(case) {
+        let (lit, mech) = rayon::join(
+            || reading(ReadingKind::Literal, literal(case), settings, &hb_settings),
+            || {
+                reading(
+                    ReadingKind::Mechanism,
+                    mechanism(case),
+                    settings,
+                    &hb_settings,
+                )
+            },
+        );
+        progress("three readings done");
+        let own = assemble_reading(
+            ReadingKind::Calibrated,
+            case,
+            &flutter,
+            match (&hb, &hb_error) {
+                (Some(b), _) => Ok(b.clone()),
+                (None, e) => Err(e.clone().unwrap_or_default()),
+            },
+            march.without_states(),
+            ablation
+                .iter()
+                .map(|r| AblationRow {
+                    result: r.result.without_states(),
+                    ..r.clone()
+                })
+                .collect(),
+        );
+        vec![lit?, own, mech?]
+    } else {
+        Vec::new()
+    };
     let literal = match (lit_hb, lit_march) {
         (Some((hb, hb_error)), Some(march)) => Some(LiteralModel {
             hb,
@@ -385,5 +652,6 @@ pub fn reproduce(
             .collect(),
         literal,
         root_angle,
+        readings,
     })
 }
