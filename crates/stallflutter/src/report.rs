@@ -446,7 +446,7 @@ pub fn readings_table(readings: &[crate::analysis::reproduce::Reading]) -> Strin
         .iter()
         .map(|(q, f)| {
             std::iter::once(q.to_string())
-                .chain(readings.iter().map(|r| f(r)))
+                .chain(readings.iter().map(f))
                 .collect()
         })
         .collect();

@@ -394,21 +394,19 @@ fn assemble_reading(
     ablation: Vec<AblationRow>,
 ) -> Reading {
     let uf = fl.flutter_speed_m_s;
-    let (label, physical) = match kind {
-        ReadingKind::Literal => (
-            "literal: the stall lift deficit at the quarter chord (the paper's text)",
-            true,
-        ),
-        ReadingKind::Calibrated => (
-            "the case as run (tang-dowell: the calibrated default, deficit at the elastic axis)",
-            case.aero.stall.deficit_moment_reference == DeficitMomentReference::QuarterChord
-                && case.note.is_none(),
-        ),
-        ReadingKind::Mechanism => (
-            "mechanism variant: the literal model with a constant lead e0 (tang-dowell-mechanism)",
-            false,
-        ),
+    let label = match kind {
+        ReadingKind::Literal => {
+            "literal: the stall lift deficit at the quarter chord (the paper's text)"
+        }
+        ReadingKind::Calibrated => {
+            "the case as run (tang-dowell: the calibrated default, deficit at the elastic axis)"
+        }
+        ReadingKind::Mechanism => {
+            "mechanism variant: the literal model with a constant lead e0 (tang-dowell-mechanism)"
+        }
     };
+    // The calibration's one rule of physical defensibility (docs/calibration.md).
+    let physical = crate::analysis::calibrate::physical_violations(case).is_empty();
     let (hb, hb_error) = match hb {
         Ok(b) => (Some(b), None),
         Err(e) => (None, Some(e)),
