@@ -105,5 +105,9 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(polar_march, benches);
+criterion_group! {
+    name = polar_march;
+    config = Criterion::default().without_plots();
+    targets = benches
+}
 criterion_main!(polar_march);
