@@ -2,7 +2,8 @@
 //! ([`newton`]), pseudo-arclength continuation with fold detection ([`continuation`]),
 //! multi-harmonic balance by alternating frequency–time evaluation with a Hopf start
 //! ([`hb`], [`hopf`]), Floquet stability of periodic orbits ([`floquet`]) and a compass search
-//! for derivative-free minimisation in a box ([`pattern`]).
+//! for derivative-free minimisation in a box ([`pattern`]); the eigenvalues of a large
+//! structured matrix nearest a shift by shift-invert Arnoldi ([`arnoldi`]).
 //! ([`hb`], [`hopf`]) and Floquet stability of periodic orbits ([`floquet`]); two-parameter
 //! continuation ([`two_param`]) of Hopf and static-fold curves of a vector field with the
 //! first Lyapunov coefficient ([`hopf_curve`]) and of the fold curve of any branch, e.g. an
@@ -41,6 +42,7 @@
 //! A plain residual R(x, p) (the paper's classical HB, spec §6.3(a)) implements
 //! [`Problem`] directly and uses the same [`continue_branch`].
 
+pub mod arnoldi;
 pub mod continuation;
 pub mod cycle_fold;
 pub mod floquet;
@@ -52,6 +54,10 @@ pub mod newton;
 pub mod pattern;
 pub mod two_param;
 
+pub use arnoldi::{
+    shift_invert_eigs, ArnoldiError, ArnoldiResult, ArnoldiSettings, EigenEstimate,
+    ShiftInvertOperator,
+};
 pub use continuation::{
     continue_branch, Branch, BranchPoint, ContinuationError, ContinuationSettings, Event, Fold,
     Problem, Start, StartDirection, StepFailure, StopReason,
