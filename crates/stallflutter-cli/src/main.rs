@@ -713,16 +713,10 @@ fn march(case: &Case, args: MarchArgs, so: &mut String) -> Result<Outcome> {
         settings.settle = 0.0;
         settings.sample = args.duration;
     }
-    // A long window is kept in memory (the statistics and the spectrum need it): say so
-    // before a large run; the library refuses one beyond `max_samples`.
-    let bytes = time_march::signal_bytes(settings.samples());
-    if bytes > 64 << 20 && settings.samples() <= settings.max_samples {
-        eprintln!(
-            "note: the {} s sampling window keeps {} samples ({:.0} MiB) in memory",
-            settings.sample,
-            settings.samples(),
-            bytes as f64 / (1u64 << 20) as f64
-        );
+    // Say what a large run will keep in memory before it starts (a window beyond
+    // `max_samples` is streamed).
+    if let Some(note) = settings.memory_note() {
+        eprintln!("note: {note}");
     }
     let wing = Wing::new(case)?;
     if let Some(u) = args.speed {
@@ -736,12 +730,14 @@ fn march(case: &Case, args: MarchArgs, so: &mut String) -> Result<Outcome> {
             "--duration {}: must be a finite time > 0",
             args.duration
         );
-        let sweep::History { run, record: rec } = sweep::history(
-            &Model::new(&wing, u)?,
-            args.duration,
-            &settings,
-            &statics::StaticSettings::default(),
-        )?;
+        let (model, st) = (Model::new(&wing, u)?, statics::StaticSettings::default());
+        // A streamed window's history goes to disk as it is computed.
+        let sweep::History { run, record: rec } = match &args.out {
+            Some(dir) if settings.streamed() => {
+                figures::stream_history(dir, &model, args.duration, &settings, &st)?
+            }
+            _ => sweep::history(&model, args.duration, &settings, &st)?,
+        };
         if args.json {
             print_json(so, &rec)?;
         } else {
@@ -767,7 +763,9 @@ fn march(case: &Case, args: MarchArgs, so: &mut String) -> Result<Outcome> {
             writeln!(so, "{} steps, {} rejected", run.steps, run.rejected)?;
         }
         if let Some(dir) = &args.out {
-            figures::write_history(dir, u, &run.signals)?;
+            if run.streamed.is_none() {
+                figures::write_history(dir, u, &run.signals)?;
+            }
         }
         return Ok(march_outcome([&rec]));
     }

@@ -5,9 +5,11 @@
 //! σ, and they converge first. When the wanted ones have not converged after `krylov_dim`
 //! vectors, the basis is shrunk to the invariant subspace of H_m of the `keep` Ritz values
 //! nearest σ (orthonormalised eigenvectors of H_m; the Krylov–Schur restart, which keeps the
-//! relation T V_k = V_k S_k + f bᵀ exactly) and extended again. A pair is accepted only on its
-//! true residual ‖Ax − λx‖ ≤ tol · scale · ‖x‖ with A itself, so a badly conditioned shifted
-//! solve cannot pass off a wrong pair. The work is bounded by `max_restarts`; reaching it is a
+//! relation T V_k = V_k S_k + f bᵀ exactly) and extended again. A pair is accepted on its
+//! residual with T, ‖Tx − θx‖ ≤ tol · |θ| ‖x‖ (which bounds the error of λ − σ relative to
+//! itself, so the eigenvalues near σ come out to about tol of their distance to σ, however
+//! large ‖A‖ is), and on its true residual with A itself, ‖Ax − λx‖ ≤ 100 · tol · scale ·
+//! ‖x‖, so a badly conditioned shifted solve cannot pass off a wrong pair. The work is bounded by `max_restarts`; reaching it is a
 //! typed error with the worst residual.
 //!
 //! The operator is supplied by the caller ([`ShiftInvertOperator`]): the point of the method is
@@ -37,7 +39,8 @@ pub struct ArnoldiSettings {
     pub krylov_dim: usize,
     /// Largest number of restarts; each costs at most m − keep shifted solves.
     pub max_restarts: usize,
-    /// A pair is converged when ‖Ax − λx‖ ≤ tol · scale · ‖x‖.
+    /// A pair is converged when ‖Tx − θx‖ ≤ tol · |θ| ‖x‖ (T = (A − σI)⁻¹, λ = σ + 1/θ) and
+    /// ‖Ax − λx‖ ≤ 100 · tol · scale · ‖x‖.
     pub tol: f64,
 }
 
@@ -47,7 +50,9 @@ impl Default for ArnoldiSettings {
             wanted: 4,
             krylov_dim: 24,
             max_restarts: 40,
-            tol: 1e-12,
+            // λ − σ to about 1e-10 of itself: near-repeated strip eigenvalues (a cluster of
+            // equal strips) stall individual Ritz vectors at about 1e-12.
+            tol: 1e-10,
         }
     }
 }
@@ -61,6 +66,8 @@ pub struct EigenEstimate {
     pub vector: Vec<c64>,
     /// ‖Ax − λx‖ / (scale ‖x‖).
     pub residual: f64,
+    /// ‖Tx − θx‖ / (|θ| ‖x‖) with T = (A − σI)⁻¹.
+    pub shifted_residual: f64,
 }
 
 /// What [`shift_invert_eigs`] found, nearest σ first.
@@ -101,7 +108,7 @@ pub enum ArnoldiError {
         converged: usize,
         /// Pairs wanted.
         wanted: usize,
-        /// Largest relative residual among the wanted Ritz pairs.
+        /// Largest relative residual ‖Tx − θx‖/(|θ|‖x‖) among the wanted Ritz pairs.
         residual: f64,
     },
 }
@@ -164,7 +171,9 @@ pub fn shift_invert_eigs<O: ShiftInvertOperator + ?Sized>(
         return Err(ArnoldiError::Settings("krylov_dim above 64"));
     }
     if !(scale.is_finite() && scale > 0.0 && settings.tol.is_finite() && settings.tol > 0.0) {
-        return Err(ArnoldiError::Settings("scale and tol must be positive and finite"));
+        return Err(ArnoldiError::Settings(
+            "scale and tol must be positive and finite",
+        ));
     }
     let sigma = op.shift();
     let mut solves = 0usize;
@@ -181,6 +190,7 @@ pub fn shift_invert_eigs<O: ShiftInvertOperator + ?Sized>(
     let mut h = Mat::<c64>::zeros(m + 1, m);
     let mut w = vec![c64::new(0.0, 0.0); dim];
     let mut ax = vec![c64::new(0.0, 0.0); dim];
+    let mut tx = vec![c64::new(0.0, 0.0); dim];
     let mut restarts = 0usize;
     loop {
         // Extend the basis to m vectors.
@@ -259,14 +269,28 @@ pub fn shift_invert_eigs<O: ShiftInvertOperator + ?Sized>(
                 .sum::<f64>()
                 .sqrt()
                 / scale;
-            worst = worst.max(r);
+            op.solve(&x, &mut tx);
+            solves += 1;
+            let rt = tx
+                .iter()
+                .zip(&x)
+                .map(|(a, xi)| (a - t * xi).norm_sqr())
+                .sum::<f64>()
+                .sqrt()
+                / t.norm();
+            let rt = if rt.is_finite() { rt } else { f64::INFINITY };
+            worst = worst.max(rt);
             pairs.push(EigenEstimate {
                 value: lambda,
                 vector: x,
                 residual: r,
+                shifted_residual: rt,
             });
         }
-        let converged = pairs.iter().filter(|p| p.residual <= settings.tol).count();
+        let converged = pairs
+            .iter()
+            .filter(|p| p.shifted_residual <= settings.tol && p.residual <= 100.0 * settings.tol)
+            .count();
         if converged == wanted && pairs.len() == wanted {
             return Ok(ArnoldiResult {
                 pairs,
@@ -409,7 +433,7 @@ mod tests {
         for (p, e) in r.pairs.iter().zip(&exact) {
             assert!((p.value.re - e).abs() < 1e-10, "{} vs {e}", p.value);
             assert!(p.value.im.abs() < 1e-10);
-            assert!(p.residual <= 1e-12);
+            assert!(p.shifted_residual <= 1e-10 && p.residual <= 1e-8);
         }
     }
 

@@ -322,28 +322,109 @@ fn d11_state_of_the_wrong_length_is_an_error() {
     ));
 }
 
-/// Defect 15: `--duration 1e6` grew memory without bound; a window beyond the stated limit is
-/// refused before integrating, and the stated memory is what a run keeps: `samples()` is the
-/// number of samples a run records.
+/// Defect 15: `--duration 1e6` grew memory without bound. A window beyond `max_samples` is now
+/// streamed: the statistics come from running sums over every sample and only the last
+/// `max_samples` samples are kept. For a window both can do, the streamed run's classification
+/// and statistics equal the in-memory run's (to round-off of the one-pass sums), its dominant
+/// frequency is that of the in-memory run's last `max_samples` samples, and what it keeps in
+/// memory does not depend on the duration.
 #[test]
-fn d15_memory_is_stated_and_long_windows_are_refused() {
+fn d15_long_windows_are_streamed_with_the_in_memory_statistics() {
     let c = Case::tang_dowell();
-    let m = Model::new(&Wing::new(&c).unwrap(), 30.0).unwrap();
-    let long = window(0.0, 1e6);
-    let started = std::time::Instant::now();
-    let y = vec![0.0; m.dim()];
-    match time_march::run(&m, &y, &long, |_| {}).unwrap_err() {
-        MarchError::TooLong { samples, limit, .. } => {
-            assert_eq!(samples, 1_024_000_001);
-            assert_eq!(limit, long.max_samples);
-        }
-        other => panic!("{other:?}"),
-    }
-    assert!(started.elapsed().as_secs_f64() < 1.0);
-    let s = window(0.5, 2.0);
-    let run = single_run(&c, 30.0, 0.1, &s);
-    assert_eq!(run.signals.t.len(), s.samples());
-    assert_eq!(time_march::signal_bytes(s.samples()), s.samples() * 6 * 8);
+    // Above flutter, an LCO builds up from the perturbation: every statistic is non-trivial.
+    let whole = window(0.0, 8.0);
+    let kept = 2048;
+    let streamed = MarchSettings {
+        max_samples: kept,
+        ..whole.clone()
+    };
+    assert!(!whole.streamed() && streamed.streamed());
+    let a = single_run(&c, 36.0, 1.0, &whole);
+    let b = single_run(&c, 36.0, 1.0, &streamed);
+    assert!(a.streamed.is_none());
+    let st = b.streamed.as_ref().expect("streamed");
+    assert_eq!(st.samples, a.signals.t.len());
+    assert_eq!(b.signals.t.len(), kept);
+    // The kept samples are the last ones, in order, bit for bit.
+    let tail = a.signals.t.len() - kept;
+    assert_eq!(b.signals.t, a.signals.t[tail..]);
+    assert_eq!(b.signals.midspan, a.signals.midspan[tail..]);
+    let (ra, rb) = (
+        time_march::record(36.0, &a, &whole),
+        time_march::record(36.0, &b, &streamed),
+    );
+    assert_eq!(ra.state, rb.state);
+    let close = |x: f64, y: f64, what: &str| {
+        assert!(
+            (x - y).abs() <= 1e-10 * x.abs().max(1e-12),
+            "{what}: in memory {x}, streamed {y}"
+        )
+    };
+    close(ra.rms_midspan_mm, rb.rms_midspan_mm, "rms midspan");
+    close(ra.mean_midspan_mm, rb.mean_midspan_mm, "mean midspan");
+    close(ra.rms_tip_mm, rb.rms_tip_mm, "rms tip");
+    close(ra.mean_tip_mm, rb.mean_tip_mm, "mean tip");
+    close(ra.rms_tip_twist_deg, rb.rms_tip_twist_deg, "rms twist");
+    close(ra.mean_tip_twist_deg, rb.mean_tip_twist_deg, "mean twist");
+    close(ra.amplitude_trend, rb.amplitude_trend, "trend");
+    assert_eq!(ra.peak_alpha_deg, rb.peak_alpha_deg);
+    let f_tail = stallflutter::output::dominant_frequency_above(
+        &a.signals.midspan[tail..],
+        whole.sample_dt,
+        (4.0 / whole.sample).max(0.5),
+    );
+    assert_eq!(rb.frequency_hz, f_tail);
+    // Memory: the kept samples do not grow with the duration, and the stated memory is theirs.
+    let longer = MarchSettings {
+        sample: 12.0,
+        ..streamed.clone()
+    };
+    let c2 = single_run(&c, 36.0, 1.0, &longer);
+    assert_eq!(c2.signals.t.len(), kept);
+    assert_eq!(c2.streamed.as_ref().unwrap().samples, longer.samples());
+    assert_eq!(longer.signal_memory(), time_march::signal_bytes(kept));
+    assert_eq!(time_march::signal_bytes(kept), kept * 6 * 8);
+    // `--duration 1e6` at the defaults is streamed within max_samples, and says so.
+    let huge = window(0.0, 1e6);
+    assert!(huge.streamed());
+    assert_eq!(
+        huge.signal_memory(),
+        time_march::signal_bytes(huge.max_samples)
+    );
+    assert!(huge.memory_note().unwrap().contains("1024000001 samples"));
+}
+
+/// A streamed history written to disk holds every sample, equal to the in-memory history's
+/// file, and appears only when the run is complete.
+#[cfg(feature = "plots")]
+#[test]
+fn d15_streamed_history_file_equals_the_in_memory_one() {
+    let c = Case::tang_dowell();
+    let wing = Wing::new(&c).unwrap();
+    let m = Model::new(&wing, 36.0).unwrap();
+    let whole = window(0.0, 3.0);
+    let streamed = MarchSettings {
+        max_samples: 500,
+        ..whole.clone()
+    };
+    let st = StaticSettings::default();
+    let (d1, d2) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let h = stallflutter::analysis::sweep::history(&m, 3.0, &whole, &st).unwrap();
+    stallflutter::figures::write_history(d1.path(), 36.0, &h.run.signals).unwrap();
+    let hs = stallflutter::figures::stream_history(d2.path(), &m, 3.0, &streamed, &st).unwrap();
+    assert_eq!(hs.run.signals.t.len(), 500);
+    let (f1, f2) = (
+        std::fs::read_to_string(d1.path().join("history.csv")).unwrap(),
+        std::fs::read_to_string(d2.path().join("history.csv")).unwrap(),
+    );
+    assert_eq!(f1.lines().count(), h.run.signals.t.len() + 1);
+    assert_eq!(f1, f2);
+    let leftovers: Vec<_> = std::fs::read_dir(d2.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
 }
 
 /// Defect 21: a run that diverged before sampling reported a peak |α| of 0.0; there is none

@@ -2,6 +2,7 @@
 //! airspeed, modes tracked by eigenvector correlation (MAC of the structural part), flutter
 //! and divergence speeds refined by bisection.
 
+use crate::analysis::block_eigen;
 use crate::analysis::modes::{self, ModesSettings};
 use crate::analysis::statics::{self, StaticError, StaticSettings, StaticTracker};
 use crate::model::{Model, ModelError, Wing};
@@ -17,7 +18,50 @@ pub struct FlutterSettings {
     pub tol: f64,
     /// |Re λ| ≤ neutral · |λ| counts as neutral (spec §6.2).
     pub neutral: f64,
+    /// Which eigen solve the sweep uses (default: by model size).
+    #[serde(default, skip_serializing_if = "EigenSolver::is_auto")]
+    pub eigen: EigenSolver,
 }
+
+/// The eigen solve of the flutter sweep (spec §6.2).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EigenSolver {
+    /// Dense below [`LOCAL_EIGEN_MIN_STATES`] states, local from there on.
+    #[default]
+    Auto,
+    /// Every eigenvalue by the bounded dense solve ([`bounded_eigen`]), O(states³).
+    Dense,
+    /// Only the eigenvalues near the tracked ones, by shift-invert Arnoldi on the strip-block
+    /// structure ([`crate::analysis::block_eigen`]), O(strips · n²) per shift; the dense
+    /// solve is the fallback if it fails.
+    Local,
+}
+
+impl EigenSolver {
+    fn is_auto(&self) -> bool {
+        *self == EigenSolver::Auto
+    }
+
+    /// Whether a model of `states` states is solved locally.
+    pub fn local_for(self, states: usize) -> bool {
+        match self {
+            EigenSolver::Auto => states >= LOCAL_EIGEN_MIN_STATES,
+            EigenSolver::Dense => false,
+            EigenSolver::Local => true,
+        }
+    }
+}
+
+/// From this many states on, [`EigenSolver::Auto`] solves locally. Measured on this machine
+/// (docs/performance.md): at 62 states (the built-in wing) the dense solve takes well under a
+/// millisecond and gives every eigenvalue; around 300 states the two cost about the same per
+/// speed; above, the dense solve grows as states³ and the local one about linearly.
+pub const LOCAL_EIGEN_MIN_STATES: usize = 300;
+
+/// Eigenpairs wanted per shift by the local solve: the tracked pair and its nearest
+/// neighbours (which the tracking score compares it with).
+const LOCAL_WANTED: usize = 4;
 
 impl Default for FlutterSettings {
     fn default() -> Self {
@@ -25,6 +69,7 @@ impl Default for FlutterSettings {
             statics: StaticSettings::default(),
             tol: 1e-4,
             neutral: 1e-9,
+            eigen: EigenSolver::Auto,
         }
     }
 }
@@ -158,6 +203,23 @@ pub fn eigen_at(model: &Model, x: &[f64]) -> Result<Vec<EigenPair>, FlutterError
         })
         .collect::<Vec<_>>();
     Ok(pairs)
+}
+
+/// The eigenpairs a sweep step needs at the static state `x`: every pair (dense solve), or,
+/// when `settings.eigen` solves this model locally, the pairs nearest each of `shifts`
+/// ([`block_eigen::eigen_near`]); if the local solve fails, the dense one.
+fn eigenpairs(
+    model: &Model,
+    x: &[f64],
+    settings: &FlutterSettings,
+    shifts: &[c64],
+) -> Result<Vec<EigenPair>, FlutterError> {
+    if settings.eigen.local_for(model.dim()) {
+        if let Ok(pairs) = block_eigen::eigen_near(model, x, shifts, LOCAL_WANTED) {
+            return Ok(pairs);
+        }
+    }
+    eigen_at(model, x)
 }
 
 /// Why a bounded eigen solve gave no result.
@@ -387,6 +449,7 @@ struct Previous {
     growth: Vec<f64>,
     max_real: f64,
     shapes: Vec<Vec<c64>>,
+    values: Vec<c64>,
 }
 
 /// Static solution and eigenpairs at `speed`, continuing `tracker`.
@@ -394,13 +457,15 @@ fn analyse(
     wing: &Arc<Wing>,
     tracker: &mut StaticTracker,
     speed: f64,
+    settings: &FlutterSettings,
+    shifts: &[c64],
 ) -> Result<Option<Analysed>, FlutterError> {
     if !tracker.advance_to(speed)? {
         return Ok(None);
     }
     let m = Model::new(wing, speed)?;
     let x = tracker.state().to_vec();
-    let pairs = eigen_at(&m, &x)?;
+    let pairs = eigenpairs(&m, &x, settings, shifts)?;
     Ok(Some((m, x, pairs)))
 }
 
@@ -490,7 +555,14 @@ pub fn sweep_with_progress(
         .enumerate()
     {
         let started = std::time::Instant::now();
-        let Some((_m, _x, pairs)) = analyse(wing, &mut tracker, u)? else {
+        // The local solve looks near every tracked eigenvalue and near 0 (real eigenvalues:
+        // divergence).
+        let shifts: Vec<c64> = ref_value
+            .iter()
+            .copied()
+            .chain([c64::new(0.0, 0.0)])
+            .collect();
+        let Some((_m, _x, pairs)) = analyse(wing, &mut tracker, u, settings, &shifts)? else {
             break;
         };
         progress(SweepProgress {
@@ -540,13 +612,14 @@ pub fn sweep_with_progress(
             growth: g0,
             max_real: r0,
             shapes: refs0,
+            values: vals0,
         }) = &prev
         {
             if flutter.is_none() {
                 // The first branch to cross Re λ = 0 from below.
                 let crossing = (0..refs.len()).find(|&b| g0[b] <= 0.0 && growth[b] > 0.0);
                 if let Some(b) = crossing {
-                    let (uf, ff) = refine_flutter(wing, settings, *u0, u, &refs0[b])?;
+                    let (uf, ff) = refine_flutter(wing, settings, *u0, u, &refs0[b], vals0[b])?;
                     flutter = Some((uf, ff, branches[b].kind));
                 }
             }
@@ -559,6 +632,7 @@ pub fn sweep_with_progress(
             growth,
             max_real,
             shapes: refs.clone(),
+            values: ref_value.clone(),
         });
     }
     Ok(FlutterResult {
@@ -572,16 +646,18 @@ pub fn sweep_with_progress(
     })
 }
 
-/// The tracked eigenpair nearest (MAC) to `shape` at speed `u`.
+/// The tracked eigenpair nearest (MAC) to `shape` at speed `u`; `value` is its eigenvalue
+/// at a neighbouring speed (the local solve's shift).
 fn branch_at(
     wing: &Arc<Wing>,
     settings: &FlutterSettings,
     u: f64,
     shape: &[c64],
+    value: c64,
 ) -> Result<EigenPair, FlutterError> {
     let m = Model::new(wing, u)?;
     let x = statics::equilibrium(wing, u, &settings.statics)?;
-    let pairs = eigen_at(&m, &x)?;
+    let pairs = eigenpairs(&m, &x, settings, &[value])?;
     let osc = oscillatory(pairs);
     let best = osc
         .into_iter()
@@ -597,14 +673,17 @@ fn refine_flutter(
     mut lo: f64,
     mut hi: f64,
     shape: &[c64],
+    value: c64,
 ) -> Result<(f64, f64), FlutterError> {
     let mut shape = shape.to_vec();
+    let mut value = value;
     let mut freq = f64::NAN;
     // Bounded: bisection stops at a few ulps of the speed even for tol ≤ 0 or below round-off.
     while hi - lo > settings.tol.max(4.0 * f64::EPSILON * hi.abs()) {
         let mid = 0.5 * (lo + hi);
-        let p = branch_at(wing, settings, mid, &shape)?;
+        let p = branch_at(wing, settings, mid, &shape, value)?;
         freq = p.frequency_hz();
+        value = p.value;
         if p.value.re > 0.0 {
             hi = mid;
         } else {
@@ -614,7 +693,7 @@ fn refine_flutter(
     }
     let u = 0.5 * (lo + hi);
     if freq.is_nan() {
-        freq = branch_at(wing, settings, u, &shape)?.frequency_hz();
+        freq = branch_at(wing, settings, u, &shape, value)?.frequency_hz();
     }
     Ok((u, freq))
 }
@@ -625,13 +704,16 @@ fn max_real_eigen(
     u: f64,
 ) -> Result<Option<f64>, FlutterError> {
     let mut tracker = StaticTracker::new(wing, &settings.statics)?;
-    Ok(analyse(wing, &mut tracker, u)?.map(|(_, _, pairs)| {
-        pairs
-            .iter()
-            .filter(|p| p.value.im.abs() <= 1e-8 * p.value.norm().max(1.0))
-            .map(|p| p.value.re)
-            .fold(f64::NEG_INFINITY, f64::max)
-    }))
+    let zero = [c64::new(0.0, 0.0)];
+    Ok(
+        analyse(wing, &mut tracker, u, settings, &zero)?.map(|(_, _, pairs)| {
+            pairs
+                .iter()
+                .filter(|p| p.value.im.abs() <= 1e-8 * p.value.norm().max(1.0))
+                .map(|p| p.value.re)
+                .fold(f64::NEG_INFINITY, f64::max)
+        }),
+    )
 }
 
 fn refine_divergence(
@@ -665,15 +747,23 @@ pub fn least_damped(model: &Model, x: &[f64]) -> Result<EigenPair, FlutterError>
 /// crosses it, as the Goland wing's chordwise mode does.
 pub fn pair_near(model: &Model, x: &[f64], frequency_hz: f64) -> Result<EigenPair, FlutterError> {
     let target = c64::new(0.0, 2.0 * std::f64::consts::PI * frequency_hz);
-    eigen_at(model, x)?
-        .into_iter()
-        .filter(|p| p.value.im > 0.0)
-        .min_by(|a, b| {
-            (a.value - target)
-                .norm()
-                .total_cmp(&(b.value - target).norm())
-        })
-        .ok_or(FlutterError::NoOscillatory(model.speed()))
+    let nearest = |pairs: Vec<EigenPair>| {
+        pairs
+            .into_iter()
+            .filter(|p| p.value.im > 0.0)
+            .min_by(|a, b| {
+                (a.value - target)
+                    .norm()
+                    .total_cmp(&(b.value - target).norm())
+            })
+    };
+    // The local solve finds the pairs nearest iω first; the dense one if it finds none above
+    // the real axis.
+    let local = eigenpairs(model, x, &FlutterSettings::default(), &[target])?;
+    match nearest(local) {
+        Some(p) => Ok(p),
+        None => nearest(eigen_at(model, x)?).ok_or(FlutterError::NoOscillatory(model.speed())),
+    }
 }
 
 /// The frequency-domain flutter matrix about the static state `x` at circular frequency ω:

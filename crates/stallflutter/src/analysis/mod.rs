@@ -1,6 +1,7 @@
 //! Analyses: each is a function of (model, settings) returning a typed result or error.
 
 pub mod aft;
+pub mod block_eigen;
 pub mod calibrate;
 pub mod flutter;
 pub mod harmonic_balance;

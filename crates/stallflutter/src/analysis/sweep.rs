@@ -152,6 +152,18 @@ pub fn history(
     march: &MarchSettings,
     statics: &StaticSettings,
 ) -> Result<History, SweepError> {
+    history_with_sink(model, duration, march, statics, None)
+}
+
+/// [`history`], giving every sample to `sink` as it is taken (a long history streamed to
+/// disk: [`time_march::run_with_sink`]).
+pub fn history_with_sink(
+    model: &Model,
+    duration: f64,
+    march: &MarchSettings,
+    statics: &StaticSettings,
+    sink: Option<time_march::SampleSink<'_>>,
+) -> Result<History, SweepError> {
     if !(duration > 0.0 && duration.is_finite()) {
         return Err(SweepError::Duration(duration));
     }
@@ -161,7 +173,7 @@ pub fn history(
         ..march.clone()
     };
     let y = start_state(model, &march, statics)?;
-    let run = time_march::run(model, &y, &march, |_| {})?;
+    let run = time_march::run_with_sink(model, &y, &march, sink, |_| {})?;
     let record = MarchRecord {
         y_end: Vec::new(),
         ..time_march::record(model.speed(), &run, &march)

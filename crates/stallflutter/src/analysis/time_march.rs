@@ -38,8 +38,10 @@ pub struct MarchSettings {
     /// frequency, or the run is `too-short` to tell: the amplitude trend compares thirds of the
     /// window and the dominant frequency needs several cycles to be resolved.
     pub min_window_cycles: f64,
-    /// Most samples the sampling window may hold (memory: [`signal_bytes`]); a longer window
-    /// is refused before integrating.
+    /// Most samples a run keeps in memory (memory: [`signal_bytes`]). A longer window is
+    /// streamed: its statistics are running sums over every sample, and only its last
+    /// `max_samples` samples are kept (for the spectrum and the figures), so the memory is
+    /// bounded whatever the duration.
     pub max_samples: usize,
     /// |tip twist| beyond which the response counts as diverged (rad).
     pub max_tip_twist: f64,
@@ -157,6 +159,14 @@ pub enum MarchError {
     },
     #[error("the initial state has {got} entries, the model has {expected} states")]
     StateLength { expected: usize, got: usize },
+    /// The sink of a streamed history failed (e.g. the disk is full).
+    #[error("writing the streamed history failed at t = {t:.4} s: {reason}")]
+    Sink {
+        /// Simulated time of the sample that could not be written (s).
+        t: f64,
+        /// The writer's error.
+        reason: String,
+    },
     #[error("time integration failed at t = {t:.4} s, U = {speed:.4} m/s: {source}")]
     Integration {
         t: f64,
@@ -307,6 +317,204 @@ impl OdeSystem for System<'_> {
     }
 }
 
+/// One sample of the signals (SI units, radians), as [`Signals`] holds it and a streamed
+/// history's sink receives it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Sample {
+    /// Time (s).
+    pub t: f64,
+    /// Mid-span flapwise displacement (m).
+    pub midspan: f64,
+    /// Tip flapwise displacement (m).
+    pub tip: f64,
+    /// Tip twist (rad).
+    pub tip_twist: f64,
+    /// Mid-span flapwise velocity (m/s).
+    pub midspan_velocity: f64,
+    /// Largest |α| over the strips (rad).
+    pub peak_alpha: f64,
+}
+
+/// Running mean and variance (Welford): one pass, no stored samples.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Moments {
+    n: u64,
+    mean: f64,
+    m2: f64,
+}
+
+impl Moments {
+    fn push(&mut self, x: f64) {
+        self.n += 1;
+        let d = x - self.mean;
+        self.mean += d / self.n as f64;
+        self.m2 += d * (x - self.mean);
+    }
+
+    /// Mean and RMS about the mean, as [`mean_rms`] gives them for the same samples.
+    fn mean_rms(&self) -> (f64, f64) {
+        if self.n == 0 {
+            (f64::NAN, f64::NAN)
+        } else {
+            (self.mean, (self.m2 / self.n as f64).max(0.0).sqrt())
+        }
+    }
+}
+
+/// The statistics of a streamed window (spec §6.5), accumulated sample by sample: what
+/// [`record`] needs besides the spectrum.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StreamedStats {
+    /// Samples taken.
+    pub samples: usize,
+    /// Samples the window was planned to hold: its thirds (amplitude trend) are thirds of this.
+    pub planned: usize,
+    midspan: Moments,
+    tip: Moments,
+    tip_twist: Moments,
+    first_third: Moments,
+    last_third: Moments,
+    peak_alpha: f64,
+}
+
+impl StreamedStats {
+    fn new(planned: usize) -> StreamedStats {
+        StreamedStats {
+            samples: 0,
+            planned,
+            midspan: Moments::default(),
+            tip: Moments::default(),
+            tip_twist: Moments::default(),
+            first_third: Moments::default(),
+            last_third: Moments::default(),
+            peak_alpha: f64::NAN,
+        }
+    }
+
+    fn push(&mut self, s: &Sample) {
+        let third = self.planned / 3;
+        if self.samples < third {
+            self.first_third.push(s.midspan);
+        } else if self.samples >= 2 * third {
+            self.last_third.push(s.midspan);
+        }
+        self.samples += 1;
+        self.midspan.push(s.midspan);
+        self.tip.push(s.tip);
+        self.tip_twist.push(s.tip_twist);
+        self.peak_alpha = if self.peak_alpha.is_nan() {
+            s.peak_alpha
+        } else {
+            self.peak_alpha.max(s.peak_alpha)
+        };
+    }
+}
+
+/// Where the samples go: all of them into [`Signals`] (a window within `max_samples`), or a
+/// ring of the last `cap` plus [`StreamedStats`] (a longer one).
+struct Recorder {
+    signals: Signals,
+    cap: usize,
+    /// Next slot to overwrite once the ring is full.
+    head: usize,
+    stats: Option<StreamedStats>,
+}
+
+impl Recorder {
+    fn new(settings: &MarchSettings) -> Recorder {
+        let samples = settings.samples();
+        let streamed = samples > settings.max_samples;
+        Recorder {
+            signals: Signals::default(),
+            cap: if streamed {
+                settings.max_samples.max(1)
+            } else {
+                usize::MAX
+            },
+            head: 0,
+            stats: streamed.then(|| StreamedStats::new(samples)),
+        }
+    }
+
+    fn push(&mut self, x: &Sample) {
+        if let Some(st) = &mut self.stats {
+            st.push(x);
+        }
+        let s = &mut self.signals;
+        if s.t.len() < self.cap {
+            s.t.push(x.t);
+            s.midspan.push(x.midspan);
+            s.tip.push(x.tip);
+            s.tip_twist.push(x.tip_twist);
+            s.midspan_velocity.push(x.midspan_velocity);
+            s.peak_alpha.push(x.peak_alpha);
+        } else {
+            let h = self.head;
+            s.t[h] = x.t;
+            s.midspan[h] = x.midspan;
+            s.tip[h] = x.tip;
+            s.tip_twist[h] = x.tip_twist;
+            s.midspan_velocity[h] = x.midspan_velocity;
+            s.peak_alpha[h] = x.peak_alpha;
+            self.head = (h + 1) % self.cap;
+        }
+    }
+
+    /// The kept samples in time order, and the streamed statistics if any.
+    fn finish(mut self) -> (Signals, Option<StreamedStats>) {
+        let h = self.head;
+        let s = &mut self.signals;
+        for v in [
+            &mut s.t,
+            &mut s.midspan,
+            &mut s.tip,
+            &mut s.tip_twist,
+            &mut s.midspan_velocity,
+            &mut s.peak_alpha,
+        ] {
+            v.rotate_left(h);
+        }
+        (self.signals, self.stats)
+    }
+}
+
+impl MarchSettings {
+    /// Memory (bytes) the sampled signals of one run will take: the whole window, or
+    /// `max_samples` samples when it is streamed.
+    pub fn signal_memory(&self) -> usize {
+        signal_bytes(self.samples().min(self.max_samples))
+    }
+
+    /// Whether the window is streamed (more than `max_samples` samples).
+    pub fn streamed(&self) -> bool {
+        self.samples() > self.max_samples
+    }
+
+    /// A sentence stating the memory of a large run (above 64 MiB of signals, or streamed),
+    /// for a person to read before it starts; `None` for an ordinary one.
+    pub fn memory_note(&self) -> Option<String> {
+        let mib = self.signal_memory() as f64 / (1u64 << 20) as f64;
+        if self.streamed() {
+            Some(format!(
+                "the {} s sampling window has {} samples: its statistics are kept as running \
+                 sums and the last {} samples ({mib:.0} MiB) in memory for the spectrum and \
+                 the figures, whatever the duration",
+                self.sample,
+                self.samples(),
+                self.max_samples
+            ))
+        } else if self.signal_memory() > 64 << 20 {
+            Some(format!(
+                "the {} s sampling window keeps {} samples ({mib:.0} MiB) in memory",
+                self.sample,
+                self.samples()
+            ))
+        } else {
+            None
+        }
+    }
+}
+
 /// Memory (bytes) of the signals of a window of `samples` samples.
 pub fn signal_bytes(samples: usize) -> usize {
     samples.saturating_mul(SIGNALS * std::mem::size_of::<f64>())
@@ -318,7 +526,12 @@ pub struct Run {
     /// The wing's lowest natural frequency (Hz): sets how long a window must be to tell.
     pub lowest_frequency_hz: f64,
     pub y_end: Vec<f64>,
+    /// The sampled signals: the whole window, or its last `max_samples` samples when it was
+    /// streamed.
     pub signals: Signals,
+    /// The statistics of a streamed window (more than `max_samples` samples), over every
+    /// sample; `None` when `signals` holds the whole window.
+    pub streamed: Option<StreamedStats>,
     pub divergence: Option<Divergence>,
     pub steps: u64,
     pub rejected: u64,
@@ -388,11 +601,27 @@ fn update_gates(
 
 /// Integrate `y0` for `settle + sample` seconds at the model's speed, recording the signals in
 /// the sampling window. Divergence (spec §6.5 bounds) ends the run early; it is a result, not
-/// an error. `progress` is called with the simulated time now and then.
+/// an error. `progress` is called with the simulated time now and then. A window of more than
+/// `max_samples` samples is streamed ([`Run::streamed`]).
 pub fn run(
     model: &Model,
     y0: &[f64],
     settings: &MarchSettings,
+    progress: impl FnMut(f64),
+) -> Result<Run, MarchError> {
+    run_with_sink(model, y0, settings, None, progress)
+}
+
+/// A receiver of every sample of a run as it is taken (a history streamed to disk).
+pub type SampleSink<'a> = &'a mut dyn FnMut(&Sample) -> std::io::Result<()>;
+
+/// [`run`], also giving every sample to `sink` as it is taken; a sink error stops the run
+/// ([`MarchError::Sink`]).
+pub fn run_with_sink(
+    model: &Model,
+    y0: &[f64],
+    settings: &MarchSettings,
+    mut sink: Option<SampleSink<'_>>,
     mut progress: impl FnMut(f64),
 ) -> Result<Run, MarchError> {
     if y0.len() != model.dim() {
@@ -401,18 +630,18 @@ pub fn run(
             got: y0.len(),
         });
     }
-    let samples = settings.samples();
-    if samples > settings.max_samples {
+    if settings.samples() == usize::MAX {
         let mib = |n: usize| signal_bytes(n) as f64 / (1u64 << 20) as f64;
         return Err(MarchError::TooLong {
             window_s: settings.sample,
             dt: settings.sample_dt,
-            samples,
-            mib: mib(samples),
+            samples: usize::MAX,
+            mib: mib(usize::MAX),
             limit: settings.max_samples,
             limit_mib: mib(settings.max_samples),
         });
     }
+    let mut sink_error: Option<(f64, std::io::Error)> = None;
     let lowest_frequency_hz = model
         .structure()
         .undeformed_frequencies()
@@ -444,7 +673,7 @@ pub fn run(
         gates: use_gates.then_some(&gates),
     };
     let probes = Probes::new(model);
-    let mut signals = Signals::default();
+    let mut recorder = Recorder::new(settings);
     let mut next_sample = settings.settle;
     let mut divergence: Option<Divergence> = None;
     // Dense output of X and Ẋ only: the sampled signals need nothing else.
@@ -458,16 +687,21 @@ pub fn run(
         while next_sample <= step.t + 1e-12 {
             step.interpolate(next_sample.min(step.t), &mut buf);
             let x = &buf[..n];
-            signals.t.push(next_sample);
-            signals.midspan.push(flap(model, &probes.mid_psi, x));
-            signals.tip.push(flap(model, &probes.tip_psi, x));
-            signals.tip_twist.push(twist(model, &probes.tip_theta, x));
-            signals
-                .midspan_velocity
-                .push(flap(model, &probes.mid_psi, &buf[n..2 * n]));
-            signals
-                .peak_alpha
-                .push(model.peak_alpha(&buf, &mut observer_ws));
+            let sample = Sample {
+                t: next_sample,
+                midspan: flap(model, &probes.mid_psi, x),
+                tip: flap(model, &probes.tip_psi, x),
+                tip_twist: twist(model, &probes.tip_theta, x),
+                midspan_velocity: flap(model, &probes.mid_psi, &buf[n..2 * n]),
+                peak_alpha: model.peak_alpha(&buf, &mut observer_ws),
+            };
+            recorder.push(&sample);
+            if let Some(sink) = sink.as_mut() {
+                if let Err(e) = sink(&sample) {
+                    sink_error = Some((next_sample, e));
+                    return Control::Stop;
+                }
+            }
             next_sample += settings.sample_dt;
         }
         let yv = &*step.y;
@@ -513,6 +747,13 @@ pub fn run(
         }
         Control::Continue
     });
+    if let Some((t, e)) = sink_error {
+        return Err(MarchError::Sink {
+            t,
+            reason: e.to_string(),
+        });
+    }
+    let (signals, streamed) = recorder.finish();
     let stats = match result {
         Ok(s) => s,
         Err(OdeError::NonFinite { t }) => {
@@ -520,6 +761,7 @@ pub fn run(
                 lowest_frequency_hz,
                 y_end: y,
                 signals,
+                streamed,
                 divergence: Some(Divergence {
                     time_s: t,
                     reason: DivergenceReason::NonFiniteRhs,
@@ -542,6 +784,7 @@ pub fn run(
         lowest_frequency_hz,
         y_end: y,
         signals,
+        streamed,
         divergence,
         steps: stats.accepted,
         rejected: stats.rejected,
@@ -648,26 +891,57 @@ pub struct MarchRecord {
 }
 
 /// Statistics of a run at `speed`.
+///
+/// A streamed run ([`Run::streamed`]) has the same statistics from its running sums: mean and
+/// RMS over every sample, the amplitude trend over the thirds of the planned window (NaN if
+/// it diverged before the last third), the peak |α| over every sample; its dominant frequency
+/// is that of the last `max_samples` samples.
 pub fn record(speed: f64, run: &Run, settings: &MarchSettings) -> MarchRecord {
     let s = &run.signals;
-    let (mm, rm) = mean_rms(&s.midspan);
-    let (mt, rt) = mean_rms(&s.tip);
-    let (mtw, rtw) = mean_rms(&s.tip_twist);
-    let third = s.midspan.len() / 3;
+    let (mm, rm, mt, rt, mtw, rtw, third, first_rms, last_rms, samples, peak);
+    if let Some(st) = &run.streamed {
+        (mm, rm) = st.midspan.mean_rms();
+        (mt, rt) = st.tip.mean_rms();
+        (mtw, rtw) = st.tip_twist.mean_rms();
+        third = if st.last_third.n > 0 {
+            st.planned / 3
+        } else {
+            0
+        };
+        first_rms = st.first_third.mean_rms().1;
+        last_rms = st.last_third.mean_rms().1;
+        samples = st.samples;
+        peak = st.peak_alpha;
+    } else {
+        (mm, rm) = mean_rms(&s.midspan);
+        (mt, rt) = mean_rms(&s.tip);
+        (mtw, rtw) = mean_rms(&s.tip_twist);
+        third = s.midspan.len() / 3;
+        (first_rms, last_rms) = if third > 8 {
+            (
+                mean_rms(&s.midspan[..third]).1,
+                mean_rms(&s.midspan[2 * third..]).1,
+            )
+        } else {
+            (f64::NAN, f64::NAN)
+        };
+        samples = s.t.len();
+        peak = if s.peak_alpha.is_empty() {
+            f64::NAN
+        } else {
+            s.peak_alpha.iter().fold(0.0f64, |a, b| a.max(*b))
+        };
+    }
     let amplitude_trend = if third > 8 {
-        mean_rms(&s.midspan[2 * third..]).1 / mean_rms(&s.midspan[..third]).1
+        last_rms / first_rms
     } else {
         f64::NAN
     };
-    let window_cycles = s.t.len() as f64 * settings.sample_dt * run.lowest_frequency_hz;
+    let last_rms = if third > 8 { last_rms } else { f64::NAN };
+    let window_cycles = samples as f64 * settings.sample_dt * run.lowest_frequency_hz;
     // Round-off level: an oscillation this small relative to the rest threshold is noise, and
     // so is its trend.
     let noise_rms = 1e-3 * settings.rest_rms_span * run.span_m;
-    let last_rms = if third > 8 {
-        mean_rms(&s.midspan[2 * third..]).1
-    } else {
-        f64::NAN
-    };
     let state = if run.divergence.is_some() {
         Response::Diverged
     } else if third <= 8 || window_cycles.is_nan() || window_cycles < settings.min_window_cycles {
@@ -710,14 +984,7 @@ pub fn record(speed: f64, run: &Run, settings: &MarchSettings) -> MarchRecord {
         mean_tip_twist_deg: mtw.to_degrees(),
         frequency_hz,
         // NaN (null in JSON) when the run ended before sampling: there is no peak to report.
-        peak_alpha_deg: if s.peak_alpha.is_empty() {
-            f64::NAN
-        } else {
-            s.peak_alpha
-                .iter()
-                .fold(0.0f64, |a, b| a.max(*b))
-                .to_degrees()
-        },
+        peak_alpha_deg: peak.to_degrees(),
         amplitude_trend,
         state,
         divergence: run.divergence.clone(),

@@ -1,8 +1,11 @@
 //! `march`: time-marching sweeps (paper Fig. 4), the ablation and one time history.
 
 use super::{ensure_dir, figure, series, FigureError};
+use crate::analysis::statics::StaticSettings;
+use crate::analysis::sweep::{self as sweep, History};
 use crate::analysis::sweep::{AblationRow, SweepResult};
-use crate::analysis::time_march::{MarchRecord, Response, Signals};
+use crate::analysis::time_march::{MarchRecord, MarchSettings, Response, Sample, Signals};
+use crate::model::Model;
 use crate::output::{self, Marker, Series, Style};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -235,6 +238,19 @@ struct HistoryRow {
     peak_alpha_deg: f64,
 }
 
+impl From<&Sample> for HistoryRow {
+    fn from(s: &Sample) -> HistoryRow {
+        HistoryRow {
+            time_s: s.t,
+            midspan_flap_m: s.midspan,
+            midspan_flap_velocity_m_s: s.midspan_velocity,
+            tip_flap_m: s.tip,
+            tip_twist_deg: s.tip_twist.to_degrees(),
+            peak_alpha_deg: s.peak_alpha.to_degrees(),
+        }
+    }
+}
+
 /// One time history: CSV and a three-panel plot (history, spectrum, phase portrait).
 pub fn write_history(dir: &Path, speed: f64, s: &Signals) -> Result<(), FigureError> {
     ensure_dir(dir)?;
@@ -249,6 +265,49 @@ pub fn write_history(dir: &Path, speed: f64, s: &Signals) -> Result<(), FigureEr
         })
         .collect();
     output::write_records(dir.join("history.csv"), &rows)?;
+    write_history_plots(dir, speed, s)
+}
+
+/// A time history too long to keep ([`MarchSettings::streamed`]): computed with every sample
+/// appended to `dir/history.csv` as it is taken (the same columns and number format as
+/// [`write_history`]'s; the file appears, complete, when the run ends: `output::write_streamed`),
+/// so memory is bounded whatever the duration. The plots are then written from the samples the
+/// run kept (its last `max_samples`: [`write_history_plots`]).
+pub fn stream_history(
+    dir: &Path,
+    model: &Model,
+    duration: f64,
+    march: &MarchSettings,
+    statics: &StaticSettings,
+) -> Result<History, crate::Error> {
+    ensure_dir(dir)?;
+    let history = output::write_streamed(dir.join("history.csv"), |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        csv.serialize(HistoryRow::default())
+            .map_err(|e| crate::Error::from(io_error(dir, e)))?;
+        let mut sink = |s: &Sample| {
+            csv.serialize(HistoryRow::from(s))
+                .map_err(std::io::Error::other)
+        };
+        let h = sweep::history_with_sink(model, duration, march, statics, Some(&mut sink))?;
+        csv.flush()
+            .map_err(|e| crate::Error::from(io_error(dir, e)))?;
+        Ok::<_, crate::Error>(h)
+    })?;
+    write_history_plots(dir, model.speed(), &history.run.signals)?;
+    Ok(history)
+}
+
+fn io_error(dir: &Path, e: impl std::fmt::Display) -> output::OutputError {
+    output::OutputError::Csv {
+        path: dir.join("history.csv"),
+        reason: e.to_string(),
+    }
+}
+
+/// The three-panel plot of a time history (history, spectrum, phase portrait).
+pub fn write_history_plots(dir: &Path, speed: f64, s: &Signals) -> Result<(), FigureError> {
+    ensure_dir(dir)?;
     let mm: Vec<f64> = s.midspan.iter().map(|v| v * 1e3).collect();
     let hist = figure(
         &format!("Mid-span flapwise displacement at U = {speed:.2} m/s"),

@@ -12,7 +12,8 @@ mod statics;
 pub use flutter::{flutter_table, write_flutter};
 pub use hb::{hb_table, write_hb};
 pub use march::{
-    ablation_table, march_series, march_table, write_ablation, write_history, write_march,
+    ablation_table, march_series, march_table, stream_history, write_ablation, write_history,
+    write_history_plots, write_march,
 };
 pub use modes::{
     modes_json, modes_root_angle_sweep, modes_table, write_modes, write_modes_sweep, ModeJson,

@@ -99,6 +99,47 @@ pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> Result<(), OutputEr
     })
 }
 
+/// Writes `path` through `write`, which gets a buffered writer on a temporary file next to it
+/// and may run for as long as it needs (a history streamed while it is computed, spec §6.5):
+/// the file appears under `path`, synced and renamed, only when `write` succeeds; otherwise
+/// the temporary file is removed (a killed run's is removed by the next run into the
+/// directory) and `write`'s error is returned. Memory stays that of the buffer.
+pub fn write_streamed<T, E: From<OutputError>>(
+    path: impl AsRef<Path>,
+    write: impl FnOnce(&mut dyn Write) -> Result<T, E>,
+) -> Result<T, E> {
+    let path = path.as_ref();
+    let mut outcome: Option<Result<T, E>> = None;
+    let written = replace_atomically(path, "", |tmp| {
+        let f = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(tmp)
+            .map_err(io_err(tmp))?;
+        let mut w = std::io::BufWriter::new(f);
+        match write(&mut w) {
+            Ok(v) => {
+                w.flush().map_err(io_err(tmp))?;
+                outcome = Some(Ok(v));
+                Ok(())
+            }
+            Err(e) => {
+                outcome = Some(Err(e));
+                Err(OutputError::Io {
+                    path: tmp.to_path_buf(),
+                    source: std::io::Error::other("the streamed writer failed"),
+                })
+            }
+        }
+    });
+    match (outcome, written) {
+        (Some(Err(e)), _) => Err(e),
+        (_, Err(e)) => Err(e.into()),
+        (Some(Ok(v)), Ok(())) => Ok(v),
+        (None, Ok(())) => unreachable!("the writer ran"),
+    }
+}
+
 /// Writes `value` as pretty-printed JSON (with a final newline) atomically. Non-finite floats
 /// become `null` (JSON has no NaN).
 pub fn write_json<T: Serialize + ?Sized>(

@@ -14,7 +14,7 @@ mod spectrum;
 
 use std::path::{Path, PathBuf};
 
-pub use files::{write_atomic, write_csv, write_json, RecordLog};
+pub use files::{write_atomic, write_csv, write_json, write_streamed, RecordLog};
 #[cfg(feature = "plots")]
 pub use plot::{
     panels, panels_png, panels_svg, Color, Figure, Marker, Series, Style, FIGURE_SIZE, PALETTE,
