@@ -267,3 +267,74 @@ fn largest_model_flutter_speed_equals_the_dense_one() {
     );
     assert!((fd - fl).abs() <= 1e-9 * fd, "{fd} vs {fl}");
 }
+
+/// Diagnostic (prints, asserts nothing beyond success): the local solve per shift on the
+/// largest model at one speed, its time and Arnoldi work.
+#[test]
+#[ignore]
+fn largest_model_local_solve_per_shift() {
+    seq();
+    let w = wing(&[
+        "modes.flap=12",
+        "modes.chord=12",
+        "modes.torsion=12",
+        "aero.strips=400",
+    ]);
+    let m = Model::new(&w, 34.0).unwrap();
+    let x = statics::equilibrium(&w, 34.0, &Default::default()).unwrap();
+    let x_g =
+        stallflutter::analysis::modes::gravity_equilibrium(w.structure(), &Default::default())
+            .unwrap();
+    let shifts: Vec<c64> = stallflutter::analysis::modes::natural_modes(w.structure(), &x_g)
+        .unwrap()
+        .iter()
+        .map(|md| c64::new(0.0, 2.0 * std::f64::consts::PI * md.frequency_hz))
+        .chain([c64::new(0.0, 0.0)])
+        .collect();
+    let t = std::time::Instant::now();
+    let y = m.steady_state(&x);
+    let jac = BlockJacobian::new(&m, &y).unwrap();
+    println!(
+        "block Jacobian {:.3} s, ‖J‖ = {:e}",
+        t.elapsed().as_secs_f64(),
+        jac.norm_inf()
+    );
+    for s in &shifts {
+        let t = std::time::Instant::now();
+        let r = block_eigen::eigen_near(&m, &x, &[*s], 4);
+        println!(
+            "shift {s}: {:.3} s, {:?}",
+            t.elapsed().as_secs_f64(),
+            r.map(|p| p.len())
+        );
+    }
+    let t = std::time::Instant::now();
+    let local = block_eigen::eigen_near(&m, &x, &shifts, 4).unwrap();
+    let tl = t.elapsed().as_secs_f64();
+    println!("all shifts: {tl:.2} s, {} pairs", local.len());
+    if std::env::var_os("STALLFLUTTER_DENSE").is_some() {
+        let t = std::time::Instant::now();
+        let dense = flutter::eigen_at(&m, &x).unwrap();
+        let td = t.elapsed().as_secs_f64();
+        println!(
+            "dense: {td:.1} s, {} pairs; ratio {:.1}",
+            dense.len(),
+            td / tl
+        );
+        for s in &shifts {
+            let near = dense
+                .iter()
+                .min_by(|a, b| (a.value - s).norm().total_cmp(&(b.value - s).norm()))
+                .unwrap();
+            let d = local
+                .iter()
+                .map(|p| (p.value - near.value).norm())
+                .fold(f64::INFINITY, f64::min);
+            println!(
+                "  nearest {s}: dense {}, local {:e} away",
+                near.value,
+                d / near.value.norm()
+            );
+        }
+    }
+}

@@ -8,6 +8,7 @@ use crate::analysis::time_march::{MarchRecord, MarchSettings, Response, Sample, 
 use crate::model::Model;
 use crate::output::{self, Marker, Series, Style};
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::Path;
 
 pub fn march_table(r: &SweepResult) -> String {
@@ -282,17 +283,31 @@ pub fn stream_history(
 ) -> Result<History, crate::Error> {
     ensure_dir(dir)?;
     let history = output::write_streamed(dir.join("history.csv"), |w| {
-        let mut csv = csv::Writer::from_writer(w);
-        csv.serialize(HistoryRow::default())
+        // The format of `output::write_records`: the field names, then `{:?}` of each value.
+        let header = "time_s,midspan_flap_m,midspan_flap_velocity_m_s,tip_flap_m,tip_twist_deg,\
+                      peak_alpha_deg\n";
+        w.write_all(header.as_bytes())
             .map_err(|e| crate::Error::from(io_error(dir, e)))?;
         let mut sink = |s: &Sample| {
-            csv.serialize(HistoryRow::from(s))
-                .map_err(std::io::Error::other)
+            let r = HistoryRow::from(s);
+            writeln!(
+                w,
+                "{:?},{:?},{:?},{:?},{:?},{:?}",
+                r.time_s,
+                r.midspan_flap_m,
+                r.midspan_flap_velocity_m_s,
+                r.tip_flap_m,
+                r.tip_twist_deg,
+                r.peak_alpha_deg
+            )
         };
-        let h = sweep::history_with_sink(model, duration, march, statics, Some(&mut sink))?;
-        csv.flush()
-            .map_err(|e| crate::Error::from(io_error(dir, e)))?;
-        Ok::<_, crate::Error>(h)
+        Ok::<_, crate::Error>(sweep::history_with_sink(
+            model,
+            duration,
+            march,
+            statics,
+            Some(&mut sink),
+        )?)
     })?;
     write_history_plots(dir, model.speed(), &history.run.signals)?;
     Ok(history)
