@@ -8,7 +8,6 @@ use crate::analysis::time_march::{MarchRecord, MarchSettings, Response, Sample, 
 use crate::model::Model;
 use crate::output::{self, Marker, Series, Style};
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::Path;
 
 pub fn march_table(r: &SweepResult) -> String {
