@@ -686,16 +686,10 @@ fn march(case: &Case, args: MarchArgs, so: &mut String) -> Result<Outcome> {
         settings.settle = 0.0;
         settings.sample = args.duration;
     }
-    // A long window is kept in memory (the statistics and the spectrum need it): say so
-    // before a large run; the library refuses one beyond `max_samples`.
-    let bytes = time_march::signal_bytes(settings.samples());
-    if bytes > 64 << 20 && settings.samples() <= settings.max_samples {
-        eprintln!(
-            "note: the {} s sampling window keeps {} samples ({:.0} MiB) in memory",
-            settings.sample,
-            settings.samples(),
-            bytes as f64 / (1u64 << 20) as f64
-        );
+    // Say what a large run will keep in memory before it starts (a window beyond
+    // `max_samples` is streamed).
+    if let Some(note) = settings.memory_note() {
+        eprintln!("note: {note}");
     }
     if let Some(u) = args.speed {
         usage_ensure!(
@@ -753,6 +747,16 @@ fn march(case: &Case, args: MarchArgs, so: &mut String) -> Result<Outcome> {
         b.set_position(p.done as u64);
         b.set_message(progress_message(&p));
     };
+    // A streamed window's history goes to disk as it is computed (only a figure writer
+    // knows the file), so a long single run with --out does not pass through the facade.
+    if let (Some(u), Some(dir)) = (args.speed, args.out.as_deref()) {
+        if settings.streamed() {
+            let model = stallflutter::model::Model::new(&Wing::new(case)?, u)?;
+            let st = stallflutter::analysis::statics::StaticSettings::default();
+            let h = figures::stream_history(dir, &model, args.duration, &settings, &st)?;
+            return print_history(so, &args, &settings, &h.record, &h.run);
+        }
+    }
     let output = api::run_march(
         case,
         &api_args,
@@ -767,37 +771,7 @@ fn march(case: &Case, args: MarchArgs, so: &mut String) -> Result<Outcome> {
     }
     let figure_speed = || -> Result<Option<f64>> { Ok(figure_flutter_speed(&Wing::new(case)?)) };
     match output {
-        api::MarchOutput::Single(rec, run) => {
-            let u = rec.speed_m_s;
-            if args.json {
-                print_json(so, &rec)?;
-            } else {
-                let state = rec.state.label();
-                let frequency = rec
-                    .frequency_hz
-                    .map_or("no dominant frequency".to_string(), |f| {
-                        format!("{f:.3} Hz")
-                    });
-                writeln!(
-                    so,
-                    "U = {u} m/s, {} s from the static state perturbed by {:.2}° of torsion: {state}",
-                    args.duration,
-                    settings.perturbation.to_degrees()
-                )?;
-                writeln!(so,
-                    "mid-span mean {:.3} mm, RMS {:.3} mm; tip twist RMS {:.3}°; {frequency}; peak |α| {:.2}°",
-                    rec.mean_midspan_mm, rec.rms_midspan_mm, rec.rms_tip_twist_deg, rec.peak_alpha_deg
-                )?;
-                if let Some(d) = &rec.divergence {
-                    writeln!(so, "diverged at t = {:.3} s: {}", d.time_s, d.reason)?;
-                }
-                writeln!(so, "{} steps, {} rejected", run.steps, run.rejected)?;
-            }
-            if let Some(dir) = &args.out {
-                figures::write_history(dir, u, &run.signals)?;
-            }
-            Ok(march_outcome([&rec]))
-        }
+        api::MarchOutput::Single(rec, run) => print_history(so, &args, &settings, &rec, &run),
         api::MarchOutput::Ablation(rows) => {
             if args.json {
                 let stripped: Vec<_> = rows
@@ -831,6 +805,47 @@ fn march(case: &Case, args: MarchArgs, so: &mut String) -> Result<Outcome> {
             Ok(march_outcome(result.up.iter().chain(&result.down)))
         }
     }
+}
+
+/// The table (or JSON) of one time history, and its files under `--out`.
+fn print_history(
+    so: &mut String,
+    args: &MarchArgs,
+    settings: &time_march::MarchSettings,
+    rec: &time_march::MarchRecord,
+    run: &time_march::Run,
+) -> Result<Outcome> {
+    let u = rec.speed_m_s;
+    if args.json {
+        print_json(so, rec)?;
+    } else {
+        let state = rec.state.label();
+        let frequency = rec
+            .frequency_hz
+            .map_or("no dominant frequency".to_string(), |f| {
+                format!("{f:.3} Hz")
+            });
+        writeln!(
+            so,
+            "U = {u} m/s, {} s from the static state perturbed by {:.2}° of torsion: {state}",
+            args.duration,
+            settings.perturbation.to_degrees()
+        )?;
+        writeln!(so,
+            "mid-span mean {:.3} mm, RMS {:.3} mm; tip twist RMS {:.3}°; {frequency}; peak |α| {:.2}°",
+            rec.mean_midspan_mm, rec.rms_midspan_mm, rec.rms_tip_twist_deg, rec.peak_alpha_deg
+        )?;
+        if let Some(d) = &rec.divergence {
+            writeln!(so, "diverged at t = {:.3} s: {}", d.time_s, d.reason)?;
+        }
+        writeln!(so, "{} steps, {} rejected", run.steps, run.rejected)?;
+    }
+    if let Some(dir) = &args.out {
+        if run.streamed.is_none() {
+            figures::write_history(dir, u, &run.signals)?;
+        }
+    }
+    Ok(march_outcome([rec]))
 }
 
 /// The error and its causes, each once: a cause whose text the message already holds

@@ -157,6 +157,19 @@ pub fn history(
     statics: &StaticSettings,
     control: &Control,
 ) -> Result<History, SweepError> {
+    history_with_sink(model, duration, march, statics, control, None)
+}
+
+/// [`history`], giving every sample to `sink` as it is taken (a long history streamed to
+/// disk: [`time_march::run_with_sink`]).
+pub fn history_with_sink(
+    model: &Model,
+    duration: f64,
+    march: &MarchSettings,
+    statics: &StaticSettings,
+    control: &Control,
+    sink: Option<time_march::SampleSink<'_>>,
+) -> Result<History, SweepError> {
     if !(duration > 0.0 && duration.is_finite()) {
         return Err(SweepError::Duration(duration));
     }
@@ -166,7 +179,7 @@ pub fn history(
         ..march.clone()
     };
     let y = start_state(model, &march, statics)?;
-    let run = time_march::run_with(model, &y, &march, control, |t| {
+    let run = time_march::run_with_sink(model, &y, &march, control, sink, |t| {
         control.progress((t / duration * 100.0) as usize, 100, "march")
     })?;
     let record = MarchRecord {
