@@ -635,9 +635,13 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
                 write!(so, "{}", figures::hb_table(&branch))?;
             }
             if let Some(dir) = out {
-                figures::write_hb(&dir, &branch, None)?;
+                figures::write_hb(&dir, &case, &branch, None)?;
             }
             finish(claimed)?;
+            if let Some(u) = branch.outside_validity_from_m_s {
+                eprintln!("warning: the LCO branch leaves the beam theory's validity at U = {u} m/s (exit status 3)");
+                return Ok(Outcome::OutsideValidity);
+            }
         }
     }
     Ok(Outcome::Done)
@@ -855,7 +859,7 @@ fn march(case: &Case, args: MarchArgs, so: &mut String) -> Result<Outcome> {
         write!(so, "{}", figures::march_table(&result))?;
     }
     if let Some(dir) = &args.out {
-        figures::write_march(dir, &result, figure_flutter_speed(&wing))?;
+        figures::write_march(dir, case, &result, figure_flutter_speed(&wing))?;
     }
     Ok(march_outcome(result.up.iter().chain(&result.down)))
 }

@@ -244,9 +244,20 @@ fn hb_hopf_point_is_the_flutter_speed_on_every_case() {
         let fl = json(&["--case", case, "--set", stall, "flutter", "--json"]);
         let uf = f(&fl["flutter_speed_m_s"]);
         for method in ["classical", "aft"] {
-            let v = json(&[
+            let args = [
                 "--case", case, "--set", stall, "hb", "--method", method, "--json",
-            ]);
+            ];
+            let out = run(&args);
+            let v = json_of(&out, &args);
+            // Exit 0, or 3 for a branch flagged outside the beam theory's validity (the HALE
+            // wing's: hale_hb_branch_is_flagged_outside_the_theory).
+            let flagged = !v["outside_validity_from_m_s"].is_null();
+            assert_eq!(
+                out.status.code(),
+                Some(if flagged { 3 } else { 0 }),
+                "{args:?}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
             let hopf = f(&v["hopf"]["speed_m_s"]);
             assert!(
                 (hopf - uf).abs() < 1e-2,
@@ -254,6 +265,43 @@ fn hb_hopf_point_is_the_flutter_speed_on_every_case() {
             );
         }
     }
+}
+
+/// The HALE wing's LCO branch starts at its Hopf point, where the static state already lies
+/// beyond span/2 (the static branch leaves the theory at 32 m/s): every cycle about it is
+/// flagged, in the JSON, the table and the exit status (3), by the static rule held against the
+/// cycle's peaks.
+#[test]
+fn hale_hb_branch_is_flagged_outside_the_theory() {
+    let stall = "aero.stall.model=onera";
+    let args = ["--case", "hale", "--set", stall, "hb", "--json"];
+    let out = run(&args);
+    assert_eq!(out.status.code(), Some(3), "{:?}", out.status);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("validity"));
+    let v = json_of(&out, &args);
+    let uf = f(&v["hopf"]["speed_m_s"]);
+    // The static state at the Hopf speed, by the static analysis: beyond span/2.
+    let speed = format!("{uf}");
+    let st = json_of(
+        &run(&["--case", "hale", "static", "--speeds", &speed, "--json"]),
+        &[],
+    );
+    let p0 = &st["points"][0];
+    let span = 16.0;
+    assert!(
+        f(&p0["tip_flap_m"]).hypot(f(&p0["tip_chord_m"])) > span / 2.0,
+        "{p0}"
+    );
+    let points = v["branch"].as_array().unwrap();
+    let first = &points[0];
+    let why = first["outside_validity"]
+        .as_str()
+        .unwrap_or_else(|| panic!("{first}"));
+    assert!(why.contains("beyond span/2 = 8.000 m"), "{why}");
+    assert_eq!(v["outside_validity_from_m_s"], first["speed_m_s"]);
+    let table = run(&["--case", "hale", "--set", stall, "hb"]);
+    assert_eq!(table.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&table.stdout).contains("OUTSIDE THE BEAM THEORY'S VALIDITY"));
 }
 
 /// Goland with stall on at speeds given on the command line: the Hopf search follows the range.

@@ -15,7 +15,8 @@
 //! `aero.stall.onset_delay_semichords > 0` is refused ([`AftError::OnsetDelay`]) rather than
 //! silently solved without it.
 //!
-//! **Scaling.** The unknowns mix modal displacements (~1e-2 m), velocities (~1 m/s) and
+//! **Scaling.** The unknowns mix modal displacements (a fraction of the span: ~1e-2 m on the
+//! Tang–Dowell wing), velocities (~1 m/s there) and
 //! aerodynamic coefficients (~0.1–1). [`WingHb`] presents the model in the explicit form
 //! ẏ = A⁻¹f(y) (A⁻¹ touches only the n structural acceleration rows) with row i weighted by
 //! 1/(ω_ref sᵢ), sᵢ the typical oscillation amplitude of state i: each harmonic-balance
@@ -32,6 +33,7 @@ use num_complex::Complex64;
 
 use crate::analysis::flutter::{self, FlutterError, FlutterSettings};
 use crate::analysis::lco::{self, FoldPoint, Formulation, Hopf, LcoBranch, LcoPoint};
+use crate::analysis::modes;
 use crate::analysis::statics::{self, StaticError};
 use crate::case::Case;
 use crate::model::Wing;
@@ -196,8 +198,10 @@ pub struct AftSettings {
     pub flutter_step: Option<f64>,
     /// Mid-span RMS (mm) of the first cycle, next to the Hopf point.
     pub start_amplitude_mm: f64,
-    /// Mid-span RMS (mm) of a typical cycle: sets the unknowns' scales.
-    pub reference_amplitude_mm: f64,
+    /// Mid-span RMS (mm) of a typical cycle: sets the unknowns' scales. `None`: the wing's
+    /// typical LCO displacement, [`lco::DISPLACEMENT_SCALE_SPAN`] of the span (10 mm on the
+    /// Tang–Dowell wing).
+    pub reference_amplitude_mm: Option<f64>,
     /// The branch stops (reported in `stop`) once the peak tip twist of a cycle exceeds this
     /// (degrees): the divergence bound of time marching (spec §6.5).
     pub max_tip_twist_deg: f64,
@@ -243,7 +247,7 @@ impl Default for AftSettings {
             flutter: FlutterSettings::default(),
             flutter_step: None,
             start_amplitude_mm: 0.05,
-            reference_amplitude_mm: 10.0,
+            reference_amplitude_mm: None,
             max_tip_twist_deg: 60.0,
             floquet_labels: true,
         }
@@ -372,8 +376,9 @@ fn hb_settings(
 fn scales_from_amplitudes(model: &Model, amp: &[f64]) -> Vec<f64> {
     let n = model.n_coords();
     let dim = model.dim();
-    // Fallbacks for a block that does not move at all: the magnitudes of time marching.
-    let typical = [1e-2, 1.0, 0.1];
+    // Fallbacks for a block that does not move at all: the magnitudes of time marching (the
+    // displacement from the span, velocities 1 m/s, aerodynamic states 0.1).
+    let typical = [lco::displacement_scale(model.case().wing.span), 1.0, 0.1];
     let blocks = [(0, n), (n, 2 * n), (2 * n, dim)];
     let mut s = vec![0.0; dim];
     for (b, &(lo, hi)) in blocks.iter().enumerate() {
@@ -515,11 +520,16 @@ fn validate(case: &Case, settings: &AftSettings) -> Result<(), AftError> {
     if let Some(step) = settings.flutter_step.filter(|&s| !(s > 0.0 && s < hi)) {
         return bad(format!("flutter step {step} m/s must be in (0, {hi})"));
     }
+    let reference = settings
+        .reference_amplitude_mm
+        .map(|v| ("reference_amplitude_mm", v));
     for (name, v) in [
         ("start_amplitude_mm", settings.start_amplitude_mm),
-        ("reference_amplitude_mm", settings.reference_amplitude_mm),
         ("max_tip_twist_deg", settings.max_tip_twist_deg),
-    ] {
+    ]
+    .into_iter()
+    .chain(reference)
+    {
         if !(v > 0.0 && v.is_finite()) {
             return bad(format!("{name} = {v} must be positive"));
         }
@@ -560,17 +570,23 @@ fn summarize(
     let rms_mid = layout.rms_about_mean(x, &probes.midspan);
     let rms_twist = layout.rms_about_mean(x, &probes.tip_twist);
     let mut peak_alpha = f64::NAN;
-    if model.set_speed(speed).is_ok() {
-        let n = model.n_coords();
-        let mut y = vec![0.0; layout.n];
+    let n = model.n_coords();
+    let mut y = vec![0.0; layout.n];
+    // The tip of each sample, for the validity (it needs no speed).
+    let mut tips = Vec::with_capacity(samples);
+    let at_speed = model.set_speed(speed).is_ok();
+    if at_speed {
         peak_alpha = 0.0;
-        for j in 0..samples {
-            layout.state_at(x, 2.0 * PI * j as f64 / samples as f64, &mut y);
+    }
+    for j in 0..samples {
+        layout.state_at(x, 2.0 * PI * j as f64 / samples as f64, &mut y);
+        if at_speed {
             for i in 0..model.strips().len() {
                 let a = model.kinematics(i, &y[..n], &y[n..2 * n]).alpha.abs();
                 peak_alpha = f64::max(peak_alpha, a);
             }
         }
+        tips.push(modes::tip_deflection(model.structure(), &y[..n]));
     }
     LcoPoint {
         speed_m_s: speed,
@@ -582,6 +598,7 @@ fn summarize(
         rms_tip_twist_deg: rms_twist.to_degrees(),
         peak_alpha_deg: peak_alpha.to_degrees(),
         unlabelled: None,
+        outside_validity: lco::cycle_validity(model.case().wing.span, tips),
     }
 }
 
@@ -680,7 +697,10 @@ pub fn aft_branch_full(wing: &Arc<Wing>, settings: &AftSettings) -> Result<AftBr
                 .into(),
         ));
     }
-    let kappa = 2f64.sqrt() * settings.reference_amplitude_mm * 1e-3 / c_phi.norm();
+    let reference_mm = settings
+        .reference_amplitude_mm
+        .unwrap_or_else(|| lco::displacement_scale(wing.case().wing.span) * 1e3);
+    let kappa = 2f64.sqrt() * reference_mm * 1e-3 / c_phi.norm();
     let amp: Vec<f64> = hopf.phi.iter().map(|p| kappa * p.norm()).collect();
     let state_scale = scales_from_amplitudes(&hopf.model, &amp);
 

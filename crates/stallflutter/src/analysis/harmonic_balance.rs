@@ -314,6 +314,7 @@ impl Problem for ClassicalHb {
 
 use crate::analysis::flutter::{self, FlutterError, FlutterSettings};
 use crate::analysis::lco::{self, FoldPoint, Formulation, Hopf, LcoBranch, LcoPoint};
+use crate::analysis::modes;
 use crate::analysis::statics::{self, StaticError, StaticSettings};
 use crate::model::ModelError;
 use crate::nl::continuation::{ContinuationError, ContinuationSettings, Start, StartDirection};
@@ -598,11 +599,12 @@ impl ClassicalHb {
         let tip_hat: C64 = (0..st.nphi)
             .map(|j| theta_tip[j] * xh[st.phi_index(j)])
             .sum();
-        // Peak |α| over strips and a sampled cycle.
+        // Peak |α| over strips and a sampled cycle; the tip of each sample for the validity.
         let n = m.n_coords();
         let mut peak: f64 = 0.0;
         let mut y = vec![0.0; n];
         let mut yd = vec![0.0; n];
+        let mut tips = Vec::with_capacity(64);
         for k in 0..64 {
             let th = 2.0 * PI * k as f64 / 64.0;
             let (sn, cs) = th.sin_cos();
@@ -613,6 +615,7 @@ impl ClassicalHb {
             for i in 0..m.strips().len() {
                 peak = peak.max(m.kinematics(i, &y, &yd).alpha.abs());
             }
+            tips.push(modes::tip_deflection(st, &y));
         }
         LcoPoint {
             speed_m_s: speed,
@@ -624,6 +627,7 @@ impl ClassicalHb {
             rms_tip_twist_deg: (tip_hat.norm() / 2f64.sqrt()).to_degrees(),
             peak_alpha_deg: peak.to_degrees(),
             unlabelled: None,
+            outside_validity: lco::cycle_validity(l, tips),
         }
     }
 
@@ -732,9 +736,17 @@ pub fn trace_classical(
     let mut cs = settings.continuation.clone();
     cs.p_min = settings.speed_range.0;
     cs.p_max = settings.speed_range.1;
-    // Unknown scales: modal displacements ~1 cm, ω ~ the Hopf frequency.
-    let mut scale = vec![1e-2; 3 * n];
-    scale[2 * n + hb.model.structure().phi_index(0)] = 2.0 * PI * hopf_frequency_hz;
+    // Unknown scales (the arclength metric): lag and flap coordinates a fraction of the span,
+    // torsion coordinates an angle, ω the Hopf frequency.
+    let st = hb.model.structure();
+    let displacement = lco::displacement_scale(hb.model.case().wing.span);
+    let mut scale = vec![displacement; 3 * n];
+    for block in 0..3 {
+        for j in 0..st.nphi {
+            scale[block * n + st.phi_index(j)] = lco::TWIST_SCALE_RAD;
+        }
+    }
+    scale[2 * n + st.phi_index(0)] = 2.0 * PI * hopf_frequency_hz;
     cs.scale_x = scale;
     cs.scale_p = 1.0;
     hb.floquet_steps = settings.floquet_steps;

@@ -3,6 +3,8 @@
 //! and what every formulation shares: the speeds of the Hopf search, the linearity test, the
 //! typed reason why a branch stopped.
 
+use crate::analysis::modes::TipDeflection;
+use crate::analysis::statics;
 use crate::case::{Case, Nonlinearity, StallModel};
 use crate::nl::continuation::{
     continue_branch, ContinuationError, ContinuationSettings, Event, Problem, Start, StopReason,
@@ -46,6 +48,11 @@ pub struct LcoPoint {
     /// the multiplier fields NaN); absent when it was labelled.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub unlabelled: Option<String>,
+    /// Why the cycle leaves the beam theory's validity ([`cycle_validity`]: the static bounds
+    /// of [`statics::validity`] held against its peaks), if it does: such a point is a result
+    /// of the equations, not a prediction for the wing. Absent when the cycle is inside.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub outside_validity: Option<String>,
 }
 
 /// The harmonic-balance formulation of a branch; serialised as `"classical"` / `"aft"`.
@@ -85,6 +92,9 @@ pub struct LcoBranch {
     pub branch: Vec<LcoPoint>,
     /// Speed range in which a stable LCO and the stable static state coexist.
     pub coexistence_m_s: Option<[f64; 2]>,
+    /// Speed of the first point along the branch (from the Hopf point) whose cycle leaves the
+    /// beam theory's validity ([`LcoPoint::outside_validity`]), if one does.
+    pub outside_validity_from_m_s: Option<f64>,
     /// Why the continuation stopped (bound reached, point limit, failure report): the text
     /// of `stop_reason`.
     pub stop: String,
@@ -105,6 +115,10 @@ impl LcoBranch {
         stop: BranchStop,
     ) -> LcoBranch {
         let coexistence_m_s = coexistence(&branch, &folds, hopf.speed_m_s);
+        let outside_validity_from_m_s = branch
+            .iter()
+            .find(|p| p.outside_validity.is_some())
+            .map(|p| p.speed_m_s);
         LcoBranch {
             method: formulation,
             harmonics,
@@ -112,6 +126,7 @@ impl LcoBranch {
             folds,
             branch,
             coexistence_m_s,
+            outside_validity_from_m_s,
             stop: stop.describe(formulation),
             stop_reason: stop,
         }
@@ -255,6 +270,40 @@ impl BranchStop {
         }
         s
     }
+}
+
+/// Typical LCO displacement as a fraction of the span: the arclength scale of the modal
+/// displacement unknowns of a branch (m per m of span, spec §6.4). 1 cm on the 0.4508 m
+/// Tang–Dowell wing, the scale these branches were tuned with, so that the paper wing's
+/// branches are unchanged; the same fraction as time marching's displacement scale
+/// ([`crate::analysis::time_march::MarchSettings::displacement_scale_span`]).
+pub const DISPLACEMENT_SCALE_SPAN: f64 = 1e-2 / 0.4508;
+
+/// Typical LCO twist: the arclength scale of the torsion unknowns (rad, ≈ 0.57°). An angle,
+/// so it does not grow with the wing's size.
+pub const TWIST_SCALE_RAD: f64 = 1e-2;
+
+/// Typical LCO displacement (m) of a wing of span `span` (m): [`DISPLACEMENT_SCALE_SPAN`] of it.
+pub fn displacement_scale(span: f64) -> f64 {
+    DISPLACEMENT_SCALE_SPAN * span
+}
+
+/// Why a cycle lies outside the beam theory's validity, if it does: the bounds of a static
+/// state ([`statics::validity`]: |tip deflection| ≤ span/2, |tip twist| ≤ 60°, spec §6.5) held
+/// against the largest tip deflection and the largest |tip twist| of the states `tips` sampled
+/// over the cycle (the mean plus the oscillation, not its RMS). `span` in m.
+pub fn cycle_validity(span: f64, tips: impl IntoIterator<Item = TipDeflection>) -> Option<String> {
+    let (mut deflection, mut twist) = (0.0_f64, 0.0_f64);
+    for tip in tips {
+        let d = tip.flap_m.hypot(tip.chord_m);
+        if !(d.is_finite() && tip.twist_deg.is_finite()) {
+            return statics::validity_bounds(span, d, tip.twist_deg);
+        }
+        deflection = deflection.max(d);
+        twist = twist.max(tip.twist_deg.abs());
+    }
+    statics::validity_bounds(span, deflection, twist)
+        .map(|why| format!("peak over the cycle: {why}"))
 }
 
 /// Whether the case switches no nonlinearity on (linear structure, no stall model): its
@@ -536,6 +585,7 @@ mod tests {
             rms_tip_twist_deg: 0.0,
             peak_alpha_deg: 0.0,
             unlabelled: None,
+            outside_validity: None,
         }
     }
 

@@ -73,18 +73,23 @@ pub const MAX_TIP_TWIST_DEG: f64 = 60.0;
 /// Why a state with this tip deflection lies outside the validity of the second-order beam
 /// theory (moderate deflections: |tip deflection| ≤ span/2, |tip twist| ≤ 60°), if it does.
 pub fn validity(span: f64, tip: &modes::TipDeflection) -> Option<String> {
-    let deflection = tip.flap_m.hypot(tip.chord_m);
-    if !(deflection.is_finite() && tip.twist_deg.is_finite()) {
+    validity_bounds(span, tip.flap_m.hypot(tip.chord_m), tip.twist_deg)
+}
+
+/// [`validity`] from the size of the tip deflection |(w, v)| (m) and the tip twist (degrees):
+/// the one rule for static states and, with their peaks over a cycle, for LCOs
+/// ([`crate::analysis::lco::cycle_validity`]).
+pub fn validity_bounds(span: f64, deflection: f64, twist_deg: f64) -> Option<String> {
+    if !(deflection.is_finite() && twist_deg.is_finite()) {
         Some("non-finite tip deflection".into())
     } else if deflection > MAX_TIP_DEFLECTION_SPAN * span {
         Some(format!(
             "tip deflection {deflection:.3} m beyond span/2 = {:.3} m",
             MAX_TIP_DEFLECTION_SPAN * span
         ))
-    } else if tip.twist_deg.abs() > MAX_TIP_TWIST_DEG {
+    } else if twist_deg.abs() > MAX_TIP_TWIST_DEG {
         Some(format!(
-            "tip twist {:.1}° beyond ±{MAX_TIP_TWIST_DEG}°",
-            tip.twist_deg
+            "tip twist {twist_deg:.1}° beyond ±{MAX_TIP_TWIST_DEG}°"
         ))
     } else {
         None

@@ -4,6 +4,7 @@ use super::march::march_series;
 use super::{ensure_dir, figure, series, FigureError};
 use crate::analysis::lco::LcoBranch;
 use crate::analysis::sweep::SweepResult;
+use crate::case::Case;
 use crate::output::{self, Series, Style};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -54,6 +55,24 @@ pub fn hb_table(b: &LcoBranch) -> String {
             p.trivial_multiplier_error,
             p.rms_tip_twist_deg,
             p.peak_alpha_deg
+        );
+        if let Some(why) = &p.outside_validity {
+            let _ = writeln!(s, "{:>9}   ^ OUTSIDE THE BEAM THEORY'S VALIDITY: {why}", "");
+        }
+    }
+    if let Some(u) = b.outside_validity_from_m_s {
+        let outside = b
+            .branch
+            .iter()
+            .filter(|p| p.outside_validity.is_some())
+            .count();
+        let _ = writeln!(
+            s,
+            "{outside} of {} cycles, the first at U = {} m/s along the branch, lie outside the beam \
+             theory's validity (peak |tip deflection| ≤ span/2, peak |tip twist| ≤ 60°): those \
+             rows are not predictions",
+            b.branch.len(),
+            super::speed_text(u)
         );
     }
     s
@@ -117,7 +136,12 @@ struct HbRow {
 }
 
 /// Paper Figs. 3a/3b (and Fig. 4 when a time-marching sweep is given).
-pub fn write_hb(dir: &Path, b: &LcoBranch, sweep: Option<&SweepResult>) -> Result<(), FigureError> {
+pub fn write_hb(
+    dir: &Path,
+    case: &Case,
+    b: &LcoBranch,
+    sweep: Option<&SweepResult>,
+) -> Result<(), FigureError> {
     ensure_dir(dir)?;
     output::write_json(dir.join(format!("hb_{}.json", b.method)), b)?;
     let rows: Vec<HbRow> = b
@@ -138,8 +162,9 @@ pub fn write_hb(dir: &Path, b: &LcoBranch, sweep: Option<&SweepResult>) -> Resul
     let uf = b.hopf.speed_m_s;
     let mut a = figure(
         &format!(
-            "LCO amplitude, {} harmonic balance (paper Fig. 3a)",
-            b.method
+            "LCO amplitude, {} harmonic balance ({})",
+            b.method,
+            super::cites(case, "3a")
         ),
         "airspeed U (m/s)",
         "RMS mid-span flapwise displacement (mm)",
@@ -149,8 +174,9 @@ pub fn write_hb(dir: &Path, b: &LcoBranch, sweep: Option<&SweepResult>) -> Resul
     a.write_both(dir.join(format!("fig3a_hb_{}", b.method)))?;
     let mut f = figure(
         &format!(
-            "LCO frequency, {} harmonic balance (paper Fig. 3b)",
-            b.method
+            "LCO frequency, {} harmonic balance ({})",
+            b.method,
+            super::cites(case, "3b")
         ),
         "airspeed U (m/s)",
         "frequency (Hz)",
@@ -162,7 +188,10 @@ pub fn write_hb(dir: &Path, b: &LcoBranch, sweep: Option<&SweepResult>) -> Resul
         let mut s = stability_series(b, &|p| p.rms_midspan_mm, "");
         s.extend(march_series(sw, ""));
         let mut g = figure(
-            "Harmonic balance and time marching (paper Fig. 4)",
+            &format!(
+                "Harmonic balance and time marching ({})",
+                super::cites(case, "4")
+            ),
             "airspeed U (m/s)",
             "RMS mid-span flapwise displacement (mm)",
             s,
