@@ -443,3 +443,30 @@ fn study_rows_match_the_single_analysis_and_reruns_compute_nothing() {
     let second = run();
     assert!(String::from_utf8_lossy(&second.stdout).contains("0 computed, 2 already"));
 }
+
+/// A flutter sweep that ends at the static fold says so, and states the range it searched up to
+/// the fold, not the requested one (at θ0 = 2.2° the fold is at 36.7978 m/s, the `static` of
+/// docs/guide.md).
+#[test]
+fn flutter_table_states_the_range_searched_up_to_the_static_fold() {
+    let args = [
+        "--set",
+        "environment.root_angle_deg=2.2",
+        "flutter",
+        "--speeds",
+        "30:40:0.5",
+    ];
+    let v = json(&[&args[..], &["--json"]].concat());
+    let fold = v["static_fold_speed_m_s"].as_f64().unwrap();
+    assert!((fold - 36.7978).abs() < 1e-3, "fold {fold}");
+    let out = bin().args(args).output().unwrap();
+    assert!(out.status.success());
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(v["divergence_speed_m_s"].is_null());
+    let fold_text = format!("{fold:.4}");
+    let fold_text = fold_text.trim_end_matches('0').trim_end_matches('.');
+    let expected =
+        format!("no divergence in 30–{fold_text} m/s: the sweep stops at the static fold");
+    assert!(table.contains(&expected), "{table}");
+    assert!(!table.contains("–40 m/s"), "{table}");
+}

@@ -328,9 +328,9 @@ pub fn write(
     figures::write_static(dir, &case, &r.statics)?;
     figures::write_flutter(dir, &r.flutter)?;
     if let Some(hb) = &r.hb {
-        figures::write_hb(dir, hb, Some(&r.march))?;
+        figures::write_hb(dir, &case, hb, Some(&r.march))?;
     }
-    figures::write_march(dir, &r.march, r.flutter.flutter_speed_m_s)?;
+    figures::write_march(dir, &case, &r.march, r.flutter.flutter_speed_m_s)?;
     if r.applies.ablation {
         figures::write_ablation(dir, &r.ablation, r.flutter.flutter_speed_m_s)?;
     }
@@ -393,20 +393,38 @@ figure{{margin:1em 0}}svg{{max-width:100%;height:auto}}pre{{background:#f4f4f4;p
     }
     let svg =
         |name: &str| std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap_or_default();
-    let figs: &[(&str, &str)] = &[
-        ("fig2a_tip_deflection", "Fig. 2a: static tip deflection against airspeed, with Tang &amp; Dowell (2001)."),
-        ("fig2b_tip_twist", "Fig. 2b: static tip twist against airspeed."),
-        ("flutter_vg", "Linear flutter: damping of the aeroelastic branches (V-g)."),
-        ("flutter_vf", "Linear flutter: frequencies (V-f)."),
-        ("fig3a_hb_classical", "Fig. 3a: LCO amplitude by the classical harmonic balance (stable solid, unstable dashed)."),
-        ("fig3b_hb_classical", "Fig. 3b: LCO frequency."),
-        ("fig4_hb_classical_time_marching", "Fig. 4: harmonic balance and time marching (increasing and decreasing speed)."),
-        ("ablation", "Source of the hysteresis (spec §6.6): both nonlinearities, stall only, structural only."),
-        ("root_angle_map", "Beyond the paper: flutter speed, fold and hysteresis band against root angle."),
-        ("literal_model_hb", "The paper's literal stall model: classical HB branch."),
+    // The paper's figure numbers only where the paper's values apply to the case.
+    let cite = |fig: &str, text: &str| {
+        if paper {
+            format!("Fig. {fig}: {text}")
+        } else {
+            let mut c = text.chars();
+            c.next()
+                .map(|f| f.to_uppercase().chain(c).collect())
+                .unwrap_or_default()
+        }
+    };
+    let figs: Vec<(&str, String)> = vec![
+        (
+            "fig2a_tip_deflection",
+            if paper {
+                "Fig. 2a: static tip deflection against airspeed, with Tang &amp; Dowell (2001).".into()
+            } else {
+                "Static tip deflection against airspeed.".into()
+            },
+        ),
+        ("fig2b_tip_twist", cite("2b", "static tip twist against airspeed.")),
+        ("flutter_vg", "Linear flutter: damping of the aeroelastic branches (V-g).".into()),
+        ("flutter_vf", "Linear flutter: frequencies (V-f).".into()),
+        ("fig3a_hb_classical", cite("3a", "LCO amplitude by the classical harmonic balance (stable solid, unstable dashed).")),
+        ("fig3b_hb_classical", cite("3b", "LCO frequency.")),
+        ("fig4_hb_classical_time_marching", cite("4", "harmonic balance and time marching (increasing and decreasing speed).")),
+        ("ablation", "Source of the hysteresis (spec §6.6): both nonlinearities, stall only, structural only.".into()),
+        ("root_angle_map", "Beyond the paper: flutter speed, fold and hysteresis band against root angle.".into()),
+        ("literal_model_hb", "The paper's literal stall model: classical HB branch.".into()),
     ];
     let _ = write!(html, "<h2>Figures</h2>");
-    for (name, caption) in figs {
+    for (name, caption) in &figs {
         let s = svg(name);
         if !s.is_empty() {
             let body = s.find("<svg").map(|i| &s[i..]).unwrap_or(&s);

@@ -668,3 +668,52 @@ fn spectrum_agrees_with_the_direct_windowed_dft() {
         assert!((a - direct).abs() < 1e-10 * max, "bin {k}: {a} vs {direct}");
     }
 }
+
+/// Figure titles cite the paper's figure only where the case has the paper's values
+/// (`reference::has_paper_values`: the paper's wing); another case's figures carry its name.
+#[test]
+fn figure_titles_cite_the_paper_only_for_its_wing() {
+    use stallflutter::analysis::lco::{BranchStop, Formulation, Hopf, LcoBranch, LcoPoint};
+    use stallflutter::case::{self, Case};
+    let point = |u: f64, rms: f64| LcoPoint {
+        speed_m_s: u,
+        rms_midspan_mm: rms,
+        frequency_hz: 20.0,
+        stable: true,
+        max_floquet: 0.5,
+        trivial_multiplier_error: 1e-6,
+        rms_tip_twist_deg: 1.0,
+        peak_alpha_deg: 5.0,
+        unlabelled: None,
+        outside_validity: None,
+    };
+    let branch = LcoBranch::assemble(
+        Formulation::Classical,
+        1,
+        Hopf {
+            speed_m_s: 34.6,
+            frequency_hz: 22.7,
+        },
+        vec![],
+        vec![point(34.6, 0.1), point(35.0, 5.0)],
+        BranchStop::default(),
+    );
+    let goland = case::load(Some("goland"), &[]).unwrap();
+    for (case, paper) in [(Case::tang_dowell(), true), (goland, false)] {
+        assert_eq!(stallflutter::reference::has_paper_values(&case), paper);
+        let dir = tempfile::tempdir().unwrap();
+        stallflutter::figures::write_hb(dir.path(), &case, &branch, None).unwrap();
+        let svg = std::fs::read_to_string(dir.path().join("fig3a_hb_classical.svg")).unwrap();
+        let (_, texts) = parse_xml(&svg).unwrap();
+        let title = texts
+            .iter()
+            .find(|t| t.starts_with("LCO amplitude"))
+            .unwrap_or_else(|| panic!("{}: no title in {texts:?}", case.name));
+        if paper {
+            assert!(title.ends_with("(paper Fig. 3a)"), "{title}");
+        } else {
+            assert!(title.ends_with(&format!("(case {})", case.name)), "{title}");
+            assert!(!svg.contains("paper Fig."), "{title}");
+        }
+    }
+}

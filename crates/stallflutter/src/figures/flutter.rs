@@ -9,17 +9,22 @@ use std::path::Path;
 
 pub fn flutter_table(r: &FlutterResult) -> String {
     let mut s = String::new();
+    // The range actually searched: the sweep cannot pass a fold of the static branch.
+    let [lo, hi] = r.swept_m_s;
+    let (top, why) = match r.static_fold_speed_m_s {
+        Some(fold) if fold < hi => (fold, ": the sweep stops at the static fold"),
+        _ => (hi, ""),
+    };
+    let searched = format!("{}–{} m/s", speed_text(lo), speed_text(top));
     match (r.flutter_speed_m_s, r.flutter_frequency_hz, &r.flutter_mode) {
         (Some(u), Some(f), Some(m)) => {
             let _ = writeln!(s, "flutter at U_F = {u:.4} m/s, {f:.3} Hz, branch {m}");
         }
+        _ if why.is_empty() => {
+            let _ = writeln!(s, "no flutter in {searched} (widen with --speeds A:B:STEP)");
+        }
         _ => {
-            let _ = writeln!(
-                s,
-                "no flutter in {}–{} m/s (widen with --speeds A:B:STEP)",
-                speed_text(r.swept_m_s[0]),
-                speed_text(r.swept_m_s[1])
-            );
+            let _ = writeln!(s, "no flutter in {searched}{why}");
         }
     }
     match r.divergence_speed_m_s {
@@ -27,12 +32,7 @@ pub fn flutter_table(r: &FlutterResult) -> String {
             let _ = writeln!(s, "divergence at U_D = {u:.4} m/s");
         }
         None => {
-            let _ = writeln!(
-                s,
-                "no divergence in {}–{} m/s",
-                speed_text(r.swept_m_s[0]),
-                speed_text(r.swept_m_s[1])
-            );
+            let _ = writeln!(s, "no divergence in {searched}{why}");
         }
     }
     if let Some(u) = r.static_fold_speed_m_s {

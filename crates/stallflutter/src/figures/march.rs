@@ -3,6 +3,7 @@
 use super::{ensure_dir, figure, series, FigureError};
 use crate::analysis::sweep::{AblationRow, SweepResult};
 use crate::analysis::time_march::{MarchRecord, Response, Signals};
+use crate::case::Case;
 use crate::output::{self, Marker, Series, Style};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -113,6 +114,7 @@ pub fn march_series(r: &SweepResult, prefix: &str) -> Vec<Series> {
 
 pub fn write_march(
     dir: &Path,
+    case: &Case,
     r: &SweepResult,
     flutter_speed: Option<f64>,
 ) -> Result<(), FigureError> {
@@ -123,7 +125,10 @@ pub fn write_march(
     output::write_records(dir.join("march.csv"), &rows)?;
     output::write_json(dir.join("march.json"), &r.without_states())?;
     let mut f = figure(
-        "Mid-span flapwise LCO amplitude, time marching (paper Fig. 4)",
+        &format!(
+            "Mid-span flapwise LCO amplitude, time marching ({})",
+            super::cites(case, "4")
+        ),
         "airspeed U (m/s)",
         "RMS mid-span flapwise displacement (mm)",
         march_series(r, ""),

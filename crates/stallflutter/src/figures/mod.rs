@@ -59,6 +59,16 @@ fn figure(title: &str, x: &str, y: &str, series: Vec<Series>) -> Figure {
     }
 }
 
+/// What a figure's title cites: the paper's figure (`paper Fig. 3a`) where the case has the
+/// paper's values ([`crate::reference::has_paper_values`]), else the case by its name.
+fn cites(case: &crate::case::Case, paper_figure: &str) -> String {
+    if crate::reference::has_paper_values(case) {
+        format!("paper Fig. {paper_figure}")
+    } else {
+        format!("case {}", case.name)
+    }
+}
+
 /// A speed as a person reads it: at most four decimals, no trailing zeros (45, 2.1908).
 pub fn speed_text(v: f64) -> String {
     let s = format!("{v:.4}");

@@ -152,8 +152,9 @@ pub fn write_static(dir: &Path, case: &Case, r: &StaticResult) -> Result<(), Fig
     }
     let title = |what: &str| {
         format!(
-            "{what} against airspeed, θ0 = {:.1}° (paper Fig. 2)",
-            r.root_angle_deg
+            "{what} against airspeed, θ0 = {:.1}° ({})",
+            r.root_angle_deg,
+            super::cites(case, "2")
         )
     };
     let mut a = figure(
