@@ -1,12 +1,11 @@
 //! Generic nonlinear solvers that know nothing about wings: damped Newton–Raphson
 //! ([`newton`]), pseudo-arclength continuation with fold detection ([`continuation`]),
 //! multi-harmonic balance by alternating frequency–time evaluation with a Hopf start
-//! ([`hb`], [`hopf`]), Floquet stability of periodic orbits ([`floquet`]) and a compass search
-//! for derivative-free minimisation in a box ([`pattern`]).
-//! ([`hb`], [`hopf`]) and Floquet stability of periodic orbits ([`floquet`]); two-parameter
-//! continuation ([`two_param`]) of Hopf and static-fold curves of a vector field with the
-//! first Lyapunov coefficient ([`hopf_curve`]) and of the fold curve of any branch, e.g. an
-//! HB branch's fold of cycles, with cusps ([`cycle_fold`]).
+//! ([`hb`], [`hopf`]), Floquet stability of periodic orbits ([`floquet`]), a compass search
+//! for derivative-free minimisation in a box ([`pattern`]), and two-parameter continuation
+//! ([`two_param`]) of Hopf and static-fold curves of a vector field with the first Lyapunov
+//! coefficient ([`hopf_curve`]) and of the fold curve of any branch, e.g. an HB branch's fold
+//! of cycles, with cusps ([`cycle_fold`]).
 //! Everything works on dense `faer` matrices.
 //!
 //! The smallest use, a root of x² − 2 by damped Newton with its report:

@@ -279,6 +279,22 @@ impl Case {
         load(Some("tang-dowell-reference"), &[]).expect("the built-in case is valid")
     }
 
+    /// A built-in case by its name (`tang-dowell`, `tang-dowell-reference`, `goland`, `hale`:
+    /// [`builtin_cases`]), resolved and validated like `--case NAME`.
+    ///
+    /// # Errors
+    /// [`CaseError::UnknownCase`] for any other name (a path is not a built-in case: use
+    /// [`load`]).
+    pub fn builtin(name: &str) -> Result<Case, CaseError> {
+        match builtin_cases().iter().find(|(n, _)| *n == name) {
+            Some((name, text)) => resolve_named(name, text, name, &[]),
+            None => Err(CaseError::UnknownCase {
+                name: name.to_string(),
+                known: builtin_names(),
+            }),
+        }
+    }
+
     /// Whether the case is the Tang–Dowell wing: its wing and tip body are the built-in
     /// case's (damping, aerodynamics, modes and environment may differ). The paper's
     /// published curves describe that wing, so they are drawn beside results only then.
