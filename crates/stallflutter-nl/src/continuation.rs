@@ -41,15 +41,19 @@ pub trait Problem {
     fn accept(&mut self, _x: &[f64], _p: f64) {}
 }
 
+/// Settings of [`continue_branch`]: step control, the parameter interval, the metric's scales, the corrector and fold detection. Arclengths are in the weighted metric of the module docs.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ContinuationSettings {
     /// First arclength step (weighted metric).
     pub ds: f64,
+    /// Smallest step: a step that would fall below it ends the branch ([`ContinuationError::StepTooSmall`]) or, on a persistent turn, accepts a corner.
     pub ds_min: f64,
+    /// Largest step.
     pub ds_max: f64,
     /// Continuation stops cleanly (after landing on the bound) when p leaves [p_min, p_max].
     pub p_min: f64,
+    /// Upper bound of p (see `p_min`).
     pub p_max: f64,
     /// Accepted points including the start.
     pub max_points: usize,
@@ -63,6 +67,7 @@ pub struct ContinuationSettings {
     pub fast_iterations: usize,
     /// ...and those that need at least this many shrink by `shrink`.
     pub slow_iterations: usize,
+    /// Factor applied to the step after a fast convergence (≥ 1).
     pub grow: f64,
     /// Factor applied on slow convergence and on every rejected step.
     pub shrink: f64,
@@ -72,12 +77,14 @@ pub struct ContinuationSettings {
     /// Successive step cuts over which a turn above `max_turn` must persist (not shrink
     /// with the step) to be accepted as a corner.
     pub corner_confirmations: usize,
+    /// Locate folds (sign changes of dp/ds) between accepted points and report them as [`Event::Fold`].
     pub detect_folds: bool,
     /// |dp/ds| below this counts as zero (vertical branch), so round-off on a vertical
     /// segment (a linear system's Hopf branch) is not mistaken for folds.
     pub fold_dp_ds_tol: f64,
     /// Fold refinement stops when the arclength bracket is below this fraction of the step.
     pub fold_bracket_tol: f64,
+    /// Bound on the bisection steps of one fold refinement.
     pub fold_max_iterations: usize,
     /// Keep accepted points in [`Branch::points`] (the observer sees them either way).
     pub store_points: bool,
@@ -126,10 +133,14 @@ pub enum StartDirection {
     Tangent(Vec<f64>),
 }
 
+/// Where a branch starts: a guess of the first point and the direction to leave it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Start {
+    /// Unknowns of the start guess (length n); corrected before the first point is accepted.
     pub x: Vec<f64>,
+    /// Parameter of the start.
     pub p: f64,
+    /// Which way to leave the start.
     pub direction: StartDirection,
 }
 
@@ -138,7 +149,9 @@ pub struct Start {
 pub struct BranchPoint {
     /// 0 for the start, then consecutive.
     pub index: usize,
+    /// Unknowns of the point.
     pub x: Vec<f64>,
+    /// Parameter of the point.
     pub p: f64,
     /// Unit tangent (dx/ds, dp/ds) in the weighted metric, oriented along the continuation.
     pub tangent: Vec<f64>,
@@ -148,16 +161,22 @@ pub struct BranchPoint {
     pub arclength: f64,
     /// Step that produced this point (0 for the start).
     pub ds: f64,
+    /// Corrector iterations of the step that produced this point.
     pub iterations: usize,
+    /// ‖R‖∞ at the accepted point.
     pub residual_norm: f64,
+    /// [`Problem::amplitude`] of the point.
     pub amplitude: f64,
 }
 
 /// A fold (turning point in p) located between two accepted points.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fold {
+    /// Parameter at the fold.
     pub p: f64,
+    /// Unknowns at the fold.
     pub x: Vec<f64>,
+    /// [`Problem::amplitude`] at the fold.
     pub amplitude: f64,
     /// dp/ds at the reported point (≈ 0 when refined at a smooth fold).
     pub dp_ds: f64,
@@ -173,27 +192,37 @@ pub struct Fold {
 /// What the observer sees, in order along the branch.
 #[derive(Debug, Clone, Copy)]
 pub enum Event<'a> {
+    /// An accepted point.
     Point(&'a BranchPoint),
+    /// A fold located between the previous and the next accepted point.
     Fold(&'a Fold),
 }
 
+/// Why a branch ended without an error.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StopReason {
+    /// `max_points` points were accepted.
     MaxPoints,
     /// p left [p_min, p_max]; `landed` tells whether the last point was corrected onto the
     /// bound itself.
     LeftInterval {
+        /// The bound that was left (`p_min` or `p_max`).
         bound: f64,
+        /// Whether the last point lies on the bound.
         landed: bool,
     },
     /// The observer returned `ControlFlow::Break`.
     Observer,
 }
 
+/// A continued branch: its points (when stored), folds, and why it ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Branch {
+    /// Accepted points in order (empty when `store_points` is off).
     pub points: Vec<BranchPoint>,
+    /// Folds in order along the branch.
     pub folds: Vec<Fold>,
+    /// Why the continuation ended.
     pub stop: StopReason,
     /// Accepted points (also counted when `store_points` is off).
     pub accepted: usize,
@@ -204,47 +233,84 @@ pub struct Branch {
 /// Why one continuation step was rejected.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StepFailure {
+    /// The corrector did not converge within its iterations.
     #[error("corrector failed: {0}")]
     Corrector(NewtonError),
+    /// The bordered tangent system is singular at the corrected point.
     #[error("bordered tangent system singular at the corrected point")]
     SingularTangent,
+    /// The tangent turned by more than `max_turn` (`angle` and `limit` in rad).
     #[error("tangent turned by {angle:.3} rad (limit {limit:.3} rad)")]
-    Turn { angle: f64, limit: f64 },
+    Turn {
+        /// Angle between the tangents (rad, weighted metric).
+        angle: f64,
+        /// The bound `max_turn` (rad).
+        limit: f64,
+    },
 }
 
+/// Why a continuation could not start or had to stop; every variant says where (p, amplitude) and with what residual where one exists.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ContinuationError {
+    /// The lengths of the start, its tangent or `scale_x` do not match the problem's n.
     #[error("dimension mismatch: problem has {problem} unknowns, start x has {x}, start tangent {tangent} (needs n + 1), scale_x {scale}")]
     Dimension {
+        /// Unknowns of the problem.
         problem: usize,
+        /// Length of the start point.
         x: usize,
+        /// Length of the start tangent.
         tangent: usize,
+        /// Length of `scale_x`.
         scale: usize,
     },
+    /// A setting out of its range (the text says which).
     #[error("invalid continuation settings: {0}")]
     InvalidSettings(&'static str),
+    /// The start parameter lies outside [p_min, p_max].
     #[error("start point p = {p:.6e} lies outside [{p_min:.6e}, {p_max:.6e}]")]
-    StartOutside { p: f64, p_min: f64, p_max: f64 },
+    StartOutside {
+        /// Parameter of the start.
+        p: f64,
+        /// Lower bound of p.
+        p_min: f64,
+        /// Upper bound of p.
+        p_max: f64,
+    },
+    /// The start did not converge.
     #[error("start point did not converge at p = {p:.6e} (amplitude {amplitude:.3e}): {source}")]
     StartFailed {
+        /// Parameter of the start.
         p: f64,
+        /// [`Problem::amplitude`] of the start guess.
         amplitude: f64,
+        /// The corrector's failure, with its residual.
         source: NewtonError,
     },
+    /// No tangent could be computed at the start (give one with [`StartDirection::Tangent`]).
     #[error("no tangent at the start point p = {p:.6e} (amplitude {amplitude:.3e}): [R_x R_p] is rank deficient there or R_x is singular at fixed p (give a tangent)")]
-    StartTangent { p: f64, amplitude: f64 },
+    StartTangent {
+        /// Parameter of the start.
+        p: f64,
+        /// [`Problem::amplitude`] of the corrected start.
+        amplitude: f64,
+    },
+    /// The step fell below `ds_min` after the points found (which stand).
     #[error("continuation stopped after {points} points at p = {p:.6e}, amplitude {amplitude:.6e}: step {ds:.3e} would fall below ds_min = {ds_min:.3e}; last attempt had residual ‖R‖∞ = {residual_norm:.3e} ({cause})")]
     StepTooSmall {
         /// Accepted points so far.
         points: usize,
-        /// p and amplitude of the last accepted point (where the branch ends).
+        /// p of the last accepted point (where the branch ends).
         p: f64,
+        /// [`Problem::amplitude`] of the last accepted point.
         amplitude: f64,
         /// Residual of the last failed attempt (non-finite when the model broke down).
         residual_norm: f64,
         /// Last step tried.
         ds: f64,
+        /// The bound `ds_min`.
         ds_min: f64,
+        /// Why the last attempt failed.
         cause: StepFailure,
     },
 }

@@ -26,16 +26,22 @@ use crate::two_param::{
 /// [`crate::Fold`] of [`crate::continue_branch`] in p₁ at fixed p₂.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FoldStart {
+    /// The branch's unknowns at the fold.
     pub x: Vec<f64>,
+    /// First parameter p₁ (the branch's).
     pub p1: f64,
+    /// Second parameter p₂ (held along the branch).
     pub p2: f64,
     /// Leave towards increasing or decreasing p₁.
     pub direction: StartDirection,
 }
 
+/// One point of a fold curve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FoldPoint {
+    /// First parameter p₁.
     pub p1: f64,
+    /// Second parameter p₂.
     pub p2: f64,
     /// The solution at the fold.
     pub x: Vec<f64>,
@@ -48,14 +54,18 @@ pub struct FoldPoint {
     pub cusp_coefficient: Option<f64>,
     /// Unit (dp₁, dp₂) along the curve.
     pub direction: [f64; 2],
+    /// ‖residual‖∞ of the augmented system at the point.
     pub residual_norm: f64,
 }
 
+/// A fold curve in the (p₁, p₂) plane with its special points and why it ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FoldCurve {
+    /// Points in order along the curve.
     pub points: Vec<FoldPoint>,
     /// Cusps, turning points in p₁ and p₂, the window exit.
     pub special: Vec<SpecialPoint>,
+    /// Why the curve ended.
     pub stop: CurveStop,
 }
 

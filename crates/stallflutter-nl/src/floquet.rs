@@ -13,6 +13,7 @@ use num_complex::Complex64;
 
 use crate::hb::{factor_mass, PeriodicLinearisation};
 
+/// Settings of [`floquet`]: the monodromy integration and the stability margin.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FloquetSettings {
@@ -31,8 +32,10 @@ impl Default for FloquetSettings {
     }
 }
 
+/// The Floquet multipliers of a periodic orbit and its stability.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FloquetResult {
+    /// Eigenvalues μ of the monodromy matrix.
     pub multipliers: Vec<Complex64>,
     /// Period 2π/ω.
     pub period: f64,
@@ -43,22 +46,45 @@ pub struct FloquetResult {
     pub trivial_error: Option<f64>,
     /// Largest |μ| among the non-trivial multipliers (0 if there are none).
     pub max_nontrivial: f64,
+    /// Every non-trivial |μ| < 1 + `tolerance`.
     pub stable: bool,
+    /// The monodromy matrix Φ(T): the fundamental matrix after one period.
     pub monodromy: Mat<f64>,
 }
 
+/// Why the multipliers of an orbit could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FloquetError {
+    /// The coefficient vector is too short for the layout.
     #[error("coefficient vector has {got} entries, expected at least {expected}")]
-    Dimension { expected: usize, got: usize },
+    Dimension {
+        /// Entries needed.
+        expected: usize,
+        /// Entries given.
+        got: usize,
+    },
+    /// A setting out of its range (the text says which).
     #[error("invalid Floquet settings: {0}")]
     InvalidSettings(&'static str),
+    /// The orbit's frequency is not positive and finite.
     #[error("orbit frequency ω = {omega:.6e} is not positive and finite")]
-    BadFrequency { omega: f64 },
+    BadFrequency {
+        /// The frequency ω (rad/s).
+        omega: f64,
+    },
+    /// The mass matrix A(p) cannot be factored.
     #[error("the mass matrix A(p) is singular at p = {p:.6e}")]
-    SingularMass { p: f64 },
+    SingularMass {
+        /// The parameter.
+        p: f64,
+    },
+    /// The fundamental matrix overflowed during the integration.
     #[error("the fundamental matrix became non-finite at θ = {theta:.4} rad")]
-    NonFinite { theta: f64 },
+    NonFinite {
+        /// Phase ωt where it happened (rad).
+        theta: f64,
+    },
+    /// The eigenvalue solver did not converge on the monodromy matrix.
     #[error("eigenvalues of the monodromy matrix failed to converge")]
     Eigen,
 }
@@ -272,11 +298,13 @@ impl SparseRows {
         self.start.push(self.len);
     }
 
+    /// Rows completed so far.
     #[inline]
     pub fn nrows(&self) -> usize {
         self.start.len() - 1
     }
 
+    /// Number of columns of the matrix.
     #[inline]
     pub fn ncols(&self) -> usize {
         self.ncols
@@ -568,6 +596,7 @@ impl MonodromyRk4 {
         rk
     }
 
+    /// Dimension of the system (Z is dim × dim).
     pub fn dim(&self) -> usize {
         self.dim
     }

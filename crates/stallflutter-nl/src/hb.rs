@@ -19,9 +19,11 @@ use crate::lu::DenseLu;
 
 /// Autonomous first-order system A(p) ẏ = f(y; p) (spec §5).
 pub trait HbSystem {
+    /// Number of states n.
     fn dim(&self) -> usize;
     /// A(p) (n×n, every entry). Constant in time; must be invertible for Floquet and Hopf.
     fn mass(&mut self, p: f64, out: MatMut<'_, f64>);
+    /// f(y; p) (length n).
     fn rhs(&mut self, y: &[f64], p: f64, out: &mut [f64]);
     /// ∂f/∂y (n×n, every entry).
     fn jacobian(&mut self, y: &[f64], p: f64, out: MatMut<'_, f64>);
@@ -38,9 +40,13 @@ pub trait HbSystem {
 /// Periodically forced system A ẏ = f(y, θ) with θ = ωt; ω is the continuation parameter
 /// and all other parameters are fixed inside the implementation.
 pub trait ForcedSystem {
+    /// Number of states n.
     fn dim(&self) -> usize;
+    /// A (n×n, every entry), constant and invertible.
     fn mass(&mut self, out: MatMut<'_, f64>);
+    /// f(y, θ) at the forcing phase θ (length n).
     fn rhs(&mut self, y: &[f64], theta: f64, out: &mut [f64]);
+    /// ∂f/∂y at phase θ (n×n, every entry).
     fn jacobian(&mut self, y: &[f64], theta: f64, out: MatMut<'_, f64>);
 }
 
@@ -49,14 +55,22 @@ pub trait ForcedSystem {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum PhaseCondition {
     /// a₁ of state `component` = 0 (the classical HB's choice, spec §6.3(a)).
-    Cosine { component: usize },
+    Cosine {
+        /// The pinned state i.
+        component: usize,
+    },
     /// b₁ of state `component` = 0.
-    Sine { component: usize },
+    Sine {
+        /// The pinned state i.
+        component: usize,
+    },
     /// ∫₀^{2π} y_ref′(θ) · y(θ) dθ = 0 with y_ref the last accepted orbit (the start point
     /// before the first): Σ_k k (b_k^ref · a_k − a_k^ref · b_k) = 0.
     Integral,
 }
 
+/// Settings of a harmonic balance ([`AutonomousHb`], [`ForcedHb`]): the truncation, the
+/// sampling of the alternating frequency–time evaluation, the phase condition.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct HbSettings {
@@ -85,8 +99,10 @@ impl Default for HbSettings {
     }
 }
 
+/// A harmonic balance that cannot be set up.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum HbError {
+    /// A setting out of its range or inconsistent with the system (the text says which).
     #[error("invalid harmonic-balance settings: {0}")]
     InvalidSettings(String),
 }
@@ -94,7 +110,9 @@ pub enum HbError {
 /// Index arithmetic and reconstruction for coefficient vectors of n states and H harmonics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct HbLayout {
+    /// Number of states n.
     pub n: usize,
+    /// Number of harmonics H.
     pub harmonics: usize,
 }
 
@@ -103,15 +121,19 @@ impl HbLayout {
     pub fn coeff_len(&self) -> usize {
         self.n * (2 * self.harmonics + 1)
     }
+    /// Index of a₀ of state i.
     pub fn mean_index(&self, i: usize) -> usize {
         i
     }
+    /// Index of a_k (cosine coefficient of harmonic k ≥ 1) of state i.
     pub fn cos_index(&self, k: usize, i: usize) -> usize {
         self.n * (2 * k - 1) + i
     }
+    /// Index of b_k (sine coefficient of harmonic k ≥ 1) of state i.
     pub fn sin_index(&self, k: usize, i: usize) -> usize {
         self.n * (2 * k) + i
     }
+    /// a₀, the mean of every state.
     pub fn mean<'a>(&self, coeffs: &'a [f64]) -> &'a [f64] {
         &coeffs[..self.n]
     }
@@ -452,6 +474,8 @@ pub struct AutonomousHb<S> {
 }
 
 impl<S: HbSystem> AutonomousHb<S> {
+    /// The balance of `system` with `settings`; an error for an out-of-range phase component
+    /// or sampling.
     pub fn new(system: S, settings: HbSettings) -> Result<Self, HbError> {
         let n = system.dim();
         let aft = Aft::new(n, &settings)?;
@@ -475,9 +499,11 @@ impl<S: HbSystem> AutonomousHb<S> {
         })
     }
 
+    /// The layout of the coefficient vector.
     pub fn layout(&self) -> HbLayout {
         self.aft.layout
     }
+    /// The settings it was built with.
     pub fn settings(&self) -> &HbSettings {
         &self.settings
     }
@@ -485,12 +511,15 @@ impl<S: HbSystem> AutonomousHb<S> {
     pub fn samples(&self) -> usize {
         self.aft.samples
     }
+    /// The balanced system.
     pub fn system(&self) -> &S {
         &self.system
     }
+    /// The balanced system, mutable (e.g. to change its parameters between solves).
     pub fn system_mut(&mut self) -> &mut S {
         &mut self.system
     }
+    /// The system back.
     pub fn into_system(self) -> S {
         self.system
     }
@@ -664,6 +693,7 @@ pub struct ForcedHb<S> {
 }
 
 impl<S: ForcedSystem> ForcedHb<S> {
+    /// The balance of `system` with `settings`; an error for an out-of-range sampling.
     pub fn new(system: S, settings: HbSettings) -> Result<Self, HbError> {
         let aft = Aft::new(system.dim(), &settings)?;
         Ok(ForcedHb {
@@ -672,21 +702,27 @@ impl<S: ForcedSystem> ForcedHb<S> {
             aft,
         })
     }
+    /// The layout of the coefficient vector.
     pub fn layout(&self) -> HbLayout {
         self.aft.layout
     }
+    /// The settings it was built with.
     pub fn settings(&self) -> &HbSettings {
         &self.settings
     }
+    /// Samples per period N.
     pub fn samples(&self) -> usize {
         self.aft.samples
     }
+    /// The balanced system.
     pub fn system(&self) -> &S {
         &self.system
     }
+    /// The balanced system, mutable (e.g. to change its parameters between solves).
     pub fn system_mut(&mut self) -> &mut S {
         &mut self.system
     }
+    /// The system back.
     pub fn into_system(self) -> S {
         self.system
     }
@@ -734,11 +770,13 @@ impl<S: ForcedSystem> Problem for ForcedHb<S> {
 
 /// What Floquet analysis needs from an HB problem: the linearisation along its orbit.
 pub trait PeriodicLinearisation {
+    /// The layout of the coefficient vector.
     fn layout(&self) -> HbLayout;
     /// `true` for autonomous systems (a trivial multiplier 1 exists).
     fn autonomous(&self) -> bool;
     /// Angular frequency of the orbit x at parameter p.
     fn omega_of(&self, x: &[f64], p: f64) -> f64;
+    /// A(p) (n×n, every entry).
     fn mass_at(&mut self, p: f64, out: MatMut<'_, f64>);
     /// ∂f/∂y at state y and phase θ = ωt.
     fn jacobian_at(&mut self, y: &[f64], theta: f64, p: f64, out: MatMut<'_, f64>);

@@ -14,10 +14,13 @@ use num_complex::Complex64;
 use crate::continuation::{Start, StartDirection};
 use crate::hb::{factor_mass, AutonomousHb, HbSystem, PhaseCondition};
 
+/// A Hopf point: the equilibrium, the parameter, the frequency and the critical eigenvector
+/// where a pair of eigenvalues crosses the imaginary axis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HopfPoint {
     /// Equilibrium y* at the Hopf point.
     pub y: Vec<f64>,
+    /// Parameter at the Hopf point.
     pub p: f64,
     /// ω_H > 0.
     pub omega: f64,
@@ -25,22 +28,51 @@ pub struct HopfPoint {
     pub phi: Vec<Complex64>,
 }
 
+/// Why the critical eigenpair or the Hopf start could not be found.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum HopfError {
+    /// The Hopf data do not match the system's number of states.
     #[error("dimension mismatch: system has {system} states, Hopf data has y: {y}, φ: {phi}")]
-    Dimension { system: usize, y: usize, phi: usize },
+    Dimension {
+        /// States of the system.
+        system: usize,
+        /// Length of y.
+        y: usize,
+        /// Length of φ.
+        phi: usize,
+    },
+    /// The mass matrix A(p) cannot be factored.
     #[error("the mass matrix A(p) is singular at p = {p:.6e}")]
-    SingularMass { p: f64 },
+    SingularMass {
+        /// The parameter.
+        p: f64,
+    },
+    /// The eigenvalue solver did not converge.
     #[error("eigen-decomposition failed")]
     Eigen,
+    /// Every eigenvalue is real: there is no oscillatory mode to start from.
     #[error("no eigenvalue with positive imaginary part at p = {p:.6e}")]
-    NoOscillatoryMode { p: f64 },
+    NoOscillatoryMode {
+        /// The parameter.
+        p: f64,
+    },
+    /// The given (iω, φ) is not an eigenpair of A⁻¹∂f/∂y.
     #[error("not an eigenpair: ‖(A⁻¹J − iω)φ‖ / (‖A⁻¹J‖ ‖φ‖) = {relative_residual:.3e}")]
-    NotEigenpair { relative_residual: f64 },
+    NotEigenpair {
+        /// ‖(A⁻¹J − iω)φ‖ / (‖A⁻¹J‖ ‖φ‖).
+        relative_residual: f64,
+    },
+    /// Invalid start data (the text says which).
     #[error("invalid Hopf start: {0}")]
     Invalid(&'static str),
+    /// The phase condition pins a component that the critical mode does not move.
     #[error("the phase condition's component {component} does not move in the critical mode (|φ_i| / ‖φ‖ = {ratio:.3e}); choose another component")]
-    PhaseComponentInactive { component: usize, ratio: f64 },
+    PhaseComponentInactive {
+        /// The pinned component i.
+        component: usize,
+        /// |φ_i| / ‖φ‖.
+        ratio: f64,
+    },
 }
 
 /// B = A(p)⁻¹ ∂f/∂y(y, p).

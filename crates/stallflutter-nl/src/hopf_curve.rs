@@ -37,8 +37,11 @@ use crate::two_param::{
 /// (y, p₁, p₂) seeds the corrector, which moves p₂ (at fixed p₁) onto the curve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CurveStart {
+    /// Equilibrium guess near the curve.
     pub y: Vec<f64>,
+    /// First parameter p₁ (held while the start is corrected).
     pub p1: f64,
+    /// Second parameter p₂ (moved onto the curve).
     pub p2: f64,
     /// Leave towards increasing or decreasing p₁ (`Tangent` is not accepted here).
     pub direction: StartDirection,
@@ -47,10 +50,13 @@ pub struct CurveStart {
 /// One point of a Hopf curve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HopfCurvePoint {
+    /// First parameter p₁.
     pub p1: f64,
+    /// Second parameter p₂.
     pub p2: f64,
     /// The equilibrium.
     pub y: Vec<f64>,
+    /// Hopf frequency ω > 0 (rad per unit time).
     pub omega: f64,
     /// Eigenvector of A⁻¹J for iω, unit norm, phase continuous along the curve.
     pub eigenvector: Vec<Complex64>,
@@ -58,47 +64,69 @@ pub struct HopfCurvePoint {
     pub direction: [f64; 2],
     /// First Lyapunov coefficient (< 0 supercritical, > 0 subcritical).
     pub l1: Result<f64, LyapunovError>,
+    /// ‖residual‖∞ of the augmented system at the point.
     pub residual_norm: f64,
 }
 
+/// A Hopf curve in the (p₁, p₂) plane with its special points and why it ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HopfCurve {
+    /// Points in order along the curve.
     pub points: Vec<HopfCurvePoint>,
     /// Generalized Hopf points, zero-Hopf points, turning points in p₁ and p₂, the window
     /// exit; in order of kind, each kind along the curve.
     pub special: Vec<SpecialPoint>,
+    /// Why the curve ended.
     pub stop: CurveStop,
 }
 
 /// One point of a static fold (divergence) curve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StaticFoldPoint {
+    /// First parameter p₁.
     pub p1: f64,
+    /// Second parameter p₂.
     pub p2: f64,
+    /// The equilibrium.
     pub y: Vec<f64>,
     /// Null vector of J, unit norm.
     pub null_vector: Vec<f64>,
+    /// Unit (dp₁, dp₂) along the curve.
     pub direction: [f64; 2],
+    /// ‖residual‖∞ of the augmented system at the point.
     pub residual_norm: f64,
 }
 
+/// A static fold curve in the (p₁, p₂) plane with its turning points and why it ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StaticFoldCurve {
+    /// Points in order along the curve.
     pub points: Vec<StaticFoldPoint>,
+    /// Turning points in p₁ and p₂ and the window exit.
     pub special: Vec<SpecialPoint>,
+    /// Why the curve ended.
     pub stop: CurveStop,
 }
 
+/// Why the first Lyapunov coefficient l₁ could not be computed at a Hopf point.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LyapunovError {
+    /// The mass matrix cannot be factored.
     #[error("the mass matrix is singular")]
     SingularMass,
+    /// J is singular as well: a codimension-two point where l₁ is not defined.
     #[error("the Jacobian is singular at the Hopf point (Bogdanov–Takens or fold–Hopf)")]
     SingularJacobian,
+    /// The frequency is not positive.
     #[error("ω = {omega:.3e} is not positive")]
-    Frequency { omega: f64 },
+    Frequency {
+        /// The frequency ω.
+        omega: f64,
+    },
+    /// The adjoint eigenvector could not be computed.
     #[error("no left eigenvector for −iω")]
     LeftEigenvector,
+    /// l₁ came out NaN or infinite.
     #[error("l₁ is not finite")]
     NonFinite,
 }

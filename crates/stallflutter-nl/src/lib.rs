@@ -40,6 +40,8 @@
 //! A plain residual R(x, p) (the paper's classical HB, spec §6.3(a)) implements
 //! [`Problem`] directly and uses the same [`continue_branch`].
 
+#![warn(missing_docs)]
+
 pub mod continuation;
 pub mod cycle_fold;
 pub mod floquet;

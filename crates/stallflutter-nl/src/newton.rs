@@ -6,6 +6,7 @@
 use crate::lu::DenseLu;
 use faer::{Mat, MatMut};
 
+/// Tolerances and work bound of damped Newton ([`newton`], [`newton_solve`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct NewtonSettings {
@@ -13,6 +14,7 @@ pub struct NewtonSettings {
     pub abs_tol: f64,
     /// ...and the last step satisfies ‖Δx‖∞ ≤ `step_tol` · (1 + ‖x‖∞).
     pub step_tol: f64,
+    /// Bound on the iterations: past it the solve fails with its residual.
     pub max_iterations: usize,
     /// Smallest line-search factor before the solve is declared stuck.
     pub min_damping: f64,
@@ -29,42 +31,64 @@ impl Default for NewtonSettings {
     }
 }
 
+/// How a converged Newton solve went.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NewtonReport {
+    /// Iterations used.
     pub iterations: usize,
+    /// ‖r‖∞ at the solution.
     pub residual_norm: f64,
 }
 
+/// Why a Newton solve stopped without converging; each says where, with its residual.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum NewtonError {
+    /// The iteration bound was reached.
     #[error(
         "Newton did not converge in {iterations} iterations: residual ‖r‖∞ = {residual_norm:.3e}"
     )]
     MaxIterations {
+        /// Iterations made.
         iterations: usize,
+        /// ‖r‖∞ at the last iterate.
         residual_norm: f64,
     },
+    /// The line search found no decrease down to `min_damping`.
     #[error("Newton line search stalled at iteration {iteration}: residual ‖r‖∞ = {residual_norm:.3e} (no descent along the Newton direction)")]
     Stalled {
+        /// Iteration where it stalled.
         iteration: usize,
+        /// ‖r‖∞ there.
         residual_norm: f64,
     },
+    /// The Jacobian could not be factored (singular or non-finite).
     #[error("Newton hit a singular or non-finite Jacobian at iteration {iteration}: residual ‖r‖∞ = {residual_norm:.3e}")]
     Singular {
+        /// Iteration where it happened.
         iteration: usize,
+        /// ‖r‖∞ there.
         residual_norm: f64,
     },
+    /// The residual came out NaN or infinite.
     #[error("the residual is not finite at iteration {iteration}")]
-    NonFinite { iteration: usize },
+    NonFinite {
+        /// Iteration where it happened.
+        iteration: usize,
+    },
+    /// The system, the unknowns and the workspace disagree in size.
     #[error("dimension mismatch: system has {system} equations, {unknowns} unknowns given, workspace sized for {workspace}")]
     Dimension {
+        /// Equations of the system.
         system: usize,
+        /// Length of the unknowns.
         unknowns: usize,
+        /// Size of the workspace.
         workspace: usize,
     },
 }
 
 impl NewtonError {
+    /// ‖r‖∞ where the solve stopped (NaN where there is none).
     pub fn residual_norm(&self) -> f64 {
         match self {
             NewtonError::MaxIterations { residual_norm, .. }
@@ -93,6 +117,7 @@ fn norm2_sq(v: &[f64]) -> f64 {
 
 /// A square nonlinear system r(x) = 0 for [`newton_solve`].
 pub trait NewtonSystem {
+    /// Number of equations and unknowns n.
     fn dim(&self) -> usize;
     /// Write r(x). Non-finite entries mark x as outside the model's domain.
     fn residual(&mut self, x: &[f64], r: &mut [f64]);
@@ -114,6 +139,7 @@ pub struct NewtonWorkspace {
 }
 
 impl NewtonWorkspace {
+    /// Buffers for systems of `n` equations.
     pub fn new(n: usize) -> Self {
         NewtonWorkspace {
             r: vec![0.0; n],
@@ -126,6 +152,7 @@ impl NewtonWorkspace {
         }
     }
 
+    /// The size n it was made for.
     pub fn dim(&self) -> usize {
         self.r.len()
     }

@@ -31,7 +31,10 @@ pub enum PatternStop {
     /// Every step fell below `min_step` of its initial value: converged to the step asked for.
     StepBelowMinimum,
     /// The next poll would have passed the evaluation budget `limit`.
-    EvaluationLimit { limit: usize },
+    EvaluationLimit {
+        /// The budget (objective evaluations).
+        limit: usize,
+    },
 }
 
 impl fmt::Display for PatternStop {
@@ -81,10 +84,13 @@ impl<'de> serde::Deserialize<'de> for PatternStop {
 pub struct PatternResult {
     /// Best point found and its value.
     pub x: Vec<f64>,
+    /// f at `x`.
     pub f: f64,
-    /// Objective evaluations (the start point excluded) and poll iterations made.
+    /// Objective evaluations (the start point excluded).
     pub evaluations: usize,
+    /// Poll iterations made.
     pub iterations: usize,
+    /// Why the search stopped.
     pub stop: PatternStop,
 }
 

@@ -27,7 +27,9 @@ use crate::hopf::HopfError;
 /// A system or problem with a second, settable parameter p₂ (the first is the `p` of
 /// [`HbSystem`] / [`Problem`]). Implementations must make every later evaluation use p₂.
 pub trait SecondParameter {
+    /// The current p₂.
     fn second_parameter(&self) -> f64;
+    /// Set p₂ for every later evaluation.
     fn set_second_parameter(&mut self, p2: f64);
 }
 
@@ -52,13 +54,18 @@ impl<S: ForcedSystem + SecondParameter> SecondParameter for ForcedHb<S> {
 /// The searched rectangle of the (p₁, p₂) plane.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Window {
+    /// Lower bound of p₁.
     pub p1_min: f64,
+    /// Upper bound of p₁.
     pub p1_max: f64,
+    /// Lower bound of p₂.
     pub p2_min: f64,
+    /// Upper bound of p₂.
     pub p2_max: f64,
 }
 
 impl Window {
+    /// Whether (p₁, p₂) lies in the closed rectangle.
     pub fn contains(&self, p1: f64, p2: f64) -> bool {
         p1 >= self.p1_min && p1 <= self.p1_max && p2 >= self.p2_min && p2 <= self.p2_max
     }
@@ -67,29 +74,40 @@ impl Window {
 /// An edge of the [`Window`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Edge {
+    /// p₁ = p1_min.
     P1Min,
+    /// p₁ = p1_max.
     P1Max,
+    /// p₂ = p2_min.
     P2Min,
+    /// p₂ = p2_max.
     P2Max,
 }
 
 /// Which parameter a turning point of a curve is a turning point of.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Parameter {
+    /// The first parameter p₁.
     P1,
+    /// The second parameter p₂.
     P2,
 }
 
+/// Settings of a two-parameter curve: the continuation, the window, the scales and the
+/// refinement of special points.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CurveSettings {
     /// Step control, corrector and point budget of the continuation. `p_min`, `p_max`,
     /// `scale_x` and `scale_p` are ignored: they come from `window` and the scales below.
     pub continuation: ContinuationSettings,
+    /// The curve ends (reported) where it leaves this rectangle.
     pub window: Window,
     /// Characteristic scales of the state (empty: all 1), of p₁ and of p₂ in the arclength
     /// metric, so that parameters of different units share one arclength.
     pub state_scale: Vec<f64>,
+    /// Arclength scale of p₁.
     pub scale_p1: f64,
+    /// Arclength scale of p₂.
     pub scale_p2: f64,
     /// Step (in state units, ∞-norm of the displacement) of the central differences that
     /// give directional derivatives of the Jacobian (second and third derivatives of f).
@@ -130,8 +148,11 @@ pub enum SpecialPoint {
     /// Generalized Hopf (Bautin): l₁ = 0 on a Hopf curve; the Hopf bifurcation is
     /// subcritical on the side where l₁ > 0.
     GeneralizedHopf {
+        /// First parameter p₁.
         p1: f64,
+        /// Second parameter p₂.
         p2: f64,
+        /// Hopf frequency ω there.
         omega: f64,
         /// l₁ at the reported point (≈ 0 when refined).
         l1: f64,
@@ -143,14 +164,18 @@ pub enum SpecialPoint {
     /// crosses zero, i.e. the equilibrium itself folds here and beyond it the curve belongs
     /// to the other sheet of equilibria.
     ZeroHopf {
+        /// First parameter p₁.
         p1: f64,
+        /// Second parameter p₂.
         p2: f64,
         /// `false`: the smallest real eigenvalue changes sign by a jump (not a crossing).
         refined: bool,
     },
     /// Cusp of a fold curve: the fold's quadratic coefficient vanishes (two folds merge).
     Cusp {
+        /// First parameter p₁.
         p1: f64,
+        /// Second parameter p₂.
         p2: f64,
         /// Amplitude of the solution at the cusp ([`Problem::amplitude`]).
         amplitude: f64,
@@ -159,17 +184,25 @@ pub enum SpecialPoint {
     },
     /// The curve turns back in `parameter`.
     TurningPoint {
+        /// The parameter that turns.
         parameter: Parameter,
+        /// First parameter p₁.
         p1: f64,
+        /// Second parameter p₂.
         p2: f64,
+        /// `false` when the bracket could not be refined: the nearest accepted point.
         refined: bool,
     },
     /// The curve leaves the window through `edge` at (p1, p2), heading along `direction`
     /// (unit vector (dp₁, dp₂) in the plain parameter plane).
     WindowExit {
+        /// The edge crossed.
         edge: Edge,
+        /// First parameter p₁.
         p1: f64,
+        /// Second parameter p₂.
         p2: f64,
+        /// Unit (dp₁, dp₂) in the plain parameter plane.
         direction: [f64; 2],
         /// `false` when the last point could not be corrected onto the edge: (p1, p2) is
         /// then the last point inside.
@@ -178,6 +211,7 @@ pub enum SpecialPoint {
 }
 
 impl SpecialPoint {
+    /// (p₁, p₂) of the point.
     pub fn parameters(&self) -> (f64, f64) {
         match self {
             SpecialPoint::GeneralizedHopf { p1, p2, .. }
@@ -195,34 +229,70 @@ pub enum CurveStop {
     /// The point budget `max_points` was used up.
     MaxPoints,
     /// The curve left the window (see the matching [`SpecialPoint::WindowExit`]).
-    LeftWindow { edge: Edge },
+    LeftWindow {
+        /// The edge crossed.
+        edge: Edge,
+    },
     /// The Hopf frequency fell to `omega` ≤ the settings' floor: the curve approaches a
     /// Bogdanov–Takens point, where the Hopf defining system degenerates.
-    FrequencyVanished { p1: f64, p2: f64, omega: f64 },
+    FrequencyVanished {
+        /// First parameter of the last point.
+        p1: f64,
+        /// Second parameter of the last point.
+        p2: f64,
+        /// The frequency there.
+        omega: f64,
+    },
     /// No step could be completed even at `ds_min` from the last point (p1, p2).
     StepTooSmall {
+        /// First parameter of the last point.
         p1: f64,
+        /// Second parameter of the last point.
         p2: f64,
         /// Residual of the last failed corrector attempt.
         residual_norm: f64,
+        /// Why the last attempt failed.
         cause: String,
     },
 }
 
+/// Why a two-parameter curve could not start or had to stop.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TwoParamError {
+    /// A setting out of its range (the text says which).
     #[error("invalid two-parameter settings: {0}")]
     InvalidSettings(&'static str),
+    /// The start's length does not match the system.
     #[error("dimension mismatch: system has {system} states, the start has {given}")]
-    Dimension { system: usize, given: usize },
+    Dimension {
+        /// States of the system.
+        system: usize,
+        /// Length of the start.
+        given: usize,
+    },
+    /// The start lies outside the window.
     #[error("start point (p1, p2) = ({p1:.6e}, {p2:.6e}) lies outside the window")]
-    StartOutside { p1: f64, p2: f64 },
+    StartOutside {
+        /// First parameter of the start.
+        p1: f64,
+        /// Second parameter of the start.
+        p2: f64,
+    },
+    /// No critical eigenpair at the start of a Hopf curve.
     #[error("no critical eigenvector at the start: {0}")]
     Eigen(#[from] HopfError),
+    /// The start is not near a simple fold: no isolated small singular value.
     #[error("the start's Jacobian has no isolated near-null vector (smallest singular values {smallest:.3e} and {second:.3e}): not near a simple fold")]
-    NoNullVector { smallest: f64, second: f64 },
+    NoNullVector {
+        /// Smallest singular value.
+        smallest: f64,
+        /// Second smallest.
+        second: f64,
+    },
+    /// The SVD at the start did not converge.
     #[error("singular value decomposition failed at the start")]
     Svd,
+    /// The continuation along the curve failed.
     #[error(transparent)]
     Continuation(#[from] ContinuationError),
 }
