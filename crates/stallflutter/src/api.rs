@@ -18,8 +18,11 @@ use std::sync::Arc;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{key} `{value}`: {reason}")]
 pub struct SettingError {
+    /// The flag or key.
     pub key: String,
+    /// The value given.
     pub value: String,
+    /// Why it is refused.
     pub reason: String,
 }
 
@@ -34,24 +37,34 @@ fn setting_error(key: &str, value: impl std::fmt::Display, reason: &str) -> Sett
 /// Why an analysis did not give a result.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
+    /// An invalid case.
     #[error(transparent)]
     Case(#[from] CaseError),
+    /// An invalid setting.
     #[error(transparent)]
     Setting(#[from] SettingError),
+    /// The model at a speed cannot be built.
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
+    /// The gravity equilibrium or the modes.
     #[error(transparent)]
     Modes(#[from] modes::ModesError),
+    /// The static branch.
     #[error(transparent)]
     Static(#[from] statics::StaticError),
+    /// The flutter sweep.
     #[error(transparent)]
     Flutter(#[from] flutter::FlutterError),
+    /// The classical HB branch.
     #[error(transparent)]
     Hb(#[from] harmonic_balance::HbError),
+    /// The AFT HB branch.
     #[error(transparent)]
     Aft(#[from] aft::AftError),
+    /// One time-marching run.
     #[error(transparent)]
     March(#[from] time_march::MarchError),
+    /// A time-marching sweep.
     #[error(transparent)]
     Sweep(#[from] sweep::SweepError),
 }
@@ -171,10 +184,13 @@ pub struct FlutterArgs {
     pub speeds: Option<String>,
 }
 
+/// The harmonic-balance formulation of `hb --method`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum HbMethod {
+    /// The paper's one-harmonic balance (spec §6.3a).
     Classical,
+    /// The multi-harmonic AFT balance of the full model (spec §6.3b).
     Aft,
 }
 
@@ -182,6 +198,7 @@ pub enum HbMethod {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct HbArgs {
+    /// The formulation.
     pub method: HbMethod,
     /// Harmonics of the AFT balance (default 3; only with the AFT method: the classical HB has
     /// one).
@@ -208,12 +225,15 @@ pub struct MarchArgs {
     /// A:B:STEP (m/s) of the sweep; `None`: the case's `analysis.march_speeds`, else about the
     /// flutter speed found by a search.
     pub speeds: Option<String>,
+    /// Up, down or both.
     pub direction: sweep::Direction,
     /// Settling time per speed (s).
     pub settle: f64,
     /// Sampling window per speed (s).
     pub sample: f64,
+    /// Relative tolerance of the integration.
     pub rtol: f64,
+    /// Multiplies the absolute tolerances ([`time_march::MarchSettings::atol_scale`]).
     pub atol_scale: f64,
     /// One run at this speed instead of a sweep (with `duration`).
     pub speed: Option<f64>,
@@ -240,6 +260,7 @@ impl Default for MarchArgs {
 }
 
 impl MarchArgs {
+    /// The time-marching settings these arguments give, or the first bad one.
     pub fn march_settings(&self) -> Result<MarchSettings, SettingError> {
         if !(self.rtol > 0.0 && self.rtol < 1.0) {
             return Err(setting_error("rtol", self.rtol, "must lie in (0, 1)"));
@@ -271,14 +292,20 @@ impl MarchArgs {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "analysis", content = "settings", rename_all = "lowercase")]
 pub enum Analysis {
+    /// `modes`.
     Modes(ModesArgs),
+    /// `static`.
     Static(StaticArgs),
+    /// `flutter`.
     Flutter(FlutterArgs),
+    /// `hb`.
     Hb(HbArgs),
+    /// `march`.
     March(MarchArgs),
 }
 
 impl Analysis {
+    /// The analyses' names, as in `analysis = "…"`.
     pub const NAMES: [&'static str; 5] = ["modes", "static", "flutter", "hb", "march"];
 
     /// The analysis `name` with `settings` (a table of CLI flags; missing ones take the CLI
@@ -312,6 +339,7 @@ impl Analysis {
         })
     }
 
+    /// The analysis' name ([`Analysis::NAMES`]).
     pub fn name(&self) -> &'static str {
         match self {
             Analysis::Modes(_) => "modes",
@@ -400,10 +428,15 @@ fn check_single(a: &MarchArgs) -> Result<(), SettingError> {
 /// What an analysis returns, as its `--json` shows it.
 #[derive(Debug, Clone)]
 pub enum Output {
+    /// Of `modes`.
     Modes(modes::ModesResult),
+    /// Of `static`.
     Static(statics::StaticResult),
+    /// Of `flutter`.
     Flutter(flutter::FlutterResult),
+    /// Of `hb`.
     Hb(crate::analysis::lco::LcoBranch),
+    /// Of `march`.
     March(MarchOutput),
 }
 
@@ -412,7 +445,9 @@ pub enum Output {
 pub enum MarchOutput {
     /// One run: its record (without the final state) and the run with its signals.
     Single(MarchRecord, Box<Run>),
+    /// A sweep.
     Sweep(sweep::SweepResult),
+    /// The ablation of spec §6.6.
     Ablation(Vec<sweep::AblationRow>),
 }
 
@@ -617,7 +652,9 @@ pub fn scalar_names(analysis: &Analysis) -> Vec<String> {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum Scalar {
+    /// A number.
     Number(f64),
+    /// A text (a mode name, a state).
     Text(String),
     /// Not defined for this point (no fold, no flutter in range, …).
     Missing,

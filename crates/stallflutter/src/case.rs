@@ -24,17 +24,28 @@ pub const MAX_MODES: usize = 12;
 /// Largest number of aerodynamic strips accepted.
 pub const MAX_STRIPS: usize = 400;
 
+/// A wing and its environment, as a case file gives it (spec §8): every section of the model.
+/// Build one with [`Case::builtin`], [`load`] or [`resolve_str`], which validate it; a
+/// [`crate::Wing`] is built from it by [`crate::Wing::new`], which validates again.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
+    /// The case's name (titles, reports).
     pub name: String,
+    /// The beam: geometry, mass and stiffness (spec §3).
     pub wing: Wing,
+    /// A tip body (the Tang–Dowell slender body), if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tip_body: Option<TipBody>,
+    /// Modal structural damping.
     pub damping: Damping,
+    /// Numbers of Galerkin modes per direction.
     pub modes: Modes,
+    /// The structural nonlinearity.
     pub structure: StructureSettings,
+    /// Air, gravity and root angle.
     pub environment: Environment,
+    /// Strips and the ONERA model (spec §4).
     pub aero: Aero,
     /// Default speed ranges of the analyses. Taken whole from the file that gives it (keys it
     /// omits are searched for, never inherited from the built-in case); a file without it has
@@ -61,6 +72,7 @@ pub struct Analysis {
     pub hb_speeds: Option<[f64; 2]>,
 }
 
+/// The uniform cantilever beam (spec §3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Wing {
@@ -84,6 +96,7 @@ pub struct Wing {
     pub gj: f64,
 }
 
+/// A rigid body at the tip (spec §3.2).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TipBody {
@@ -99,6 +112,7 @@ pub struct TipBody {
     pub yaw_inertia: f64,
 }
 
+/// Modal structural damping (spec §3.4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Damping {
@@ -108,25 +122,35 @@ pub struct Damping {
     pub torsion: f64,
 }
 
+/// Numbers of Galerkin functions per direction (spec §3.1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Modes {
+    /// Flapwise bending functions N_w.
     pub flap: usize,
+    /// Chordwise bending functions N_v.
     pub chord: usize,
+    /// Torsion functions N_φ.
     pub torsion: usize,
 }
 
+/// The order of the structural nonlinearity kept (spec §3.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Nonlinearity {
+    /// No structural nonlinearity.
     Linear,
+    /// The second-order terms (U₃) of spec §3.1.
     Quadratic,
+    /// The second- and third-order terms (U₃, U₄) of spec §3.1.
     Cubic,
 }
 
+/// The structural model's options (spec §3.1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StructureSettings {
+    /// Which nonlinear terms are kept.
     pub nonlinearity: Nonlinearity,
     /// Multiplies ΔEI = EI_chord − EI_flap in the second-order bending–torsion coupling
     /// (the U₃ term, spec §3.1): 1 is Hodges–Dowell, −1 flips its sign, 0 drops it. A
@@ -134,6 +158,7 @@ pub struct StructureSettings {
     pub coupling_scale: f64,
 }
 
+/// Air, gravity and the root angle (spec §1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Environment {
@@ -145,20 +170,29 @@ pub struct Environment {
     pub root_angle_deg: f64,
 }
 
+/// Where the strip's angle of attack is taken (spec §4.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum AngleReference {
+    /// At the quarter chord.
     QuarterChord,
+    /// At the elastic axis.
     ElasticAxis,
 }
 
+/// Strip aerodynamics by the ONERA model (spec §4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Aero {
+    /// Number of aerodynamic strips along the span (≤ [`MAX_STRIPS`]).
     pub strips: usize,
+    /// Where the angle of attack is taken.
     pub angle_reference: AngleReference,
+    /// Linear ONERA coefficients of the lift (spec §4.2).
     pub lift: OneraLinear,
+    /// Linear ONERA coefficients of the moment (spec §4.3).
     pub moment: OneraLinear,
+    /// The stall part (spec §4.4–§4.7).
     pub stall: Stall,
 }
 
@@ -166,25 +200,37 @@ pub struct Aero {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OneraLinear {
+    /// Static slope a₀ (1/rad).
     pub a0: f64,
+    /// Apparent-mass coefficient s.
     pub s: f64,
+    /// Apparent-mass coefficient k.
     pub k: f64,
+    /// Circulatory lag λ.
     pub lambda: f64,
+    /// Circulatory coefficient α of the ONERA equation.
     pub alpha: f64,
+    /// Coefficient σ of the α̇ forcing.
     pub sigma: f64,
 }
 
+/// Whether the stall part is switched on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum StallModel {
+    /// The ONERA stall states (spec §4.4).
     Onera,
+    /// Attached flow only.
     None,
 }
 
+/// The point the stall moment deficit ΔC_M refers to (spec §4.5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum DeficitMomentReference {
+    /// About the quarter chord.
     QuarterChord,
+    /// About the elastic axis.
     ElasticAxis,
 }
 
@@ -210,6 +256,7 @@ impl EForm {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Stall {
+    /// Stall on or off.
     pub model: StallModel,
     /// Static stall angle α_st (degrees).
     pub angle_deg: f64,
@@ -227,6 +274,7 @@ pub struct Stall {
     pub sqrt_r: [f64; 2],
     /// e = e0 + e2 ΔC_L².
     pub e: [f64; 2],
+    /// Where ΔC_M refers to.
     pub deficit_moment_reference: DeficitMomentReference,
     /// Multiplies τ_r in the stall-state equations.
     pub filter_time_scale: f64,
@@ -303,6 +351,7 @@ impl Case {
         self.wing == td.wing && self.tip_body == td.tip_body
     }
 
+    /// The root angle θ0 (rad).
     pub fn root_angle(&self) -> f64 {
         self.environment.root_angle_deg.to_radians()
     }
@@ -321,39 +370,85 @@ impl Case {
 /// An invalid case: which key, what value, why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CaseError {
+    /// The file cannot be read.
     #[error("cannot read case file `{path}`: {reason}")]
-    Io { path: String, reason: String },
+    Io {
+        /// The file's path.
+        path: String,
+        /// Why.
+        reason: String,
+    },
+    /// The text is not valid TOML.
     #[error("case file `{origin}` is not valid TOML: {reason}")]
-    Syntax { origin: String, reason: String },
+    Syntax {
+        /// Where the text came from (a path or a built-in name).
+        origin: String,
+        /// The parser's message.
+        reason: String,
+    },
+    /// A key the schema does not know.
     #[error("unknown case key `{key}`{hint}")]
-    UnknownKey { key: String, hint: String },
+    UnknownKey {
+        /// The dotted key.
+        key: String,
+        /// A suggestion (", did you mean …"), or empty.
+        hint: String,
+    },
+    /// A complete case file lacks a key.
     #[error(
         "case `{origin}` has no `{key}`: a case file is complete, or its first line names the \
          built-in case it changes, e.g. `extends = \"tang-dowell\"`"
     )]
-    MissingKey { origin: String, key: String },
+    MissingKey {
+        /// Where the text came from.
+        origin: String,
+        /// The dotted key.
+        key: String,
+    },
+    /// A value of the wrong type.
     #[error("case key `{key}`: expected {expected}, got {value}")]
     WrongType {
+        /// The dotted key.
         key: String,
+        /// The type expected.
         expected: String,
+        /// The value given.
         value: String,
     },
+    /// A value outside its range or physically invalid.
     #[error("case key `{key}` = {value}: {reason}")]
     Invalid {
+        /// The dotted key.
         key: String,
+        /// The value given.
         value: String,
+        /// Why it is refused.
         reason: String,
     },
+    /// A `--set KEY=VALUE` that cannot be applied.
     #[error("bad override `{text}` for `{key}`: {reason}")]
     BadOverride {
+        /// The override as given.
         text: String,
+        /// The key before `=`.
         key: String,
+        /// Why.
         reason: String,
     },
+    /// No built-in case of that name (and no such file).
     #[error("unknown built-in case `{name}` (built-in cases: {known})")]
-    UnknownCase { name: String, known: String },
+    UnknownCase {
+        /// The name given.
+        name: String,
+        /// The built-in names.
+        known: String,
+    },
+    /// A bug: the resolved case could not be re-read.
     #[error("internal error resolving the case (please report): {reason}")]
-    Internal { reason: String },
+    Internal {
+        /// What failed.
+        reason: String,
+    },
 }
 
 impl CaseError {
@@ -1009,11 +1104,15 @@ fn count(key: &str, n: usize, max: usize) -> Result<(), CaseError> {
 /// The documented range of one number key (docs/reliability.md, "Input").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KeyRange {
+    /// The dotted key.
     pub key: &'static str,
+    /// The smallest value accepted.
     pub min: f64,
     /// The minimum itself is excluded (a positive quantity).
     pub min_exclusive: bool,
+    /// The largest value accepted.
     pub max: f64,
+    /// The value's unit, as the docs write it.
     pub unit: &'static str,
 }
 

@@ -17,7 +17,9 @@ use std::sync::Arc;
 /// One aerodynamic strip: centre, width and the shape functions there.
 #[derive(Debug, Clone)]
 pub struct Strip {
+    /// Spanwise station of the strip's centre (m from the root).
     pub y: f64,
+    /// Spanwise width of the strip (m).
     pub width: f64,
     /// Ψ_j(y) for j < max(nv, nw).
     pub psi: Vec<f64>,
@@ -706,6 +708,8 @@ impl Model {
         2 * self.n_coords() + i * self.states_per_strip()
     }
 
+    /// Scratch buffers for [`Model::forces`], [`Model::rhs`] and the Jacobians, sized for
+    /// this model: one per thread, reused across calls so that the hot loop does not allocate.
     pub fn workspace(&self) -> Workspace {
         let p = padded_strips(self.wing.strips.len());
         Workspace {

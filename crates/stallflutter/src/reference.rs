@@ -35,6 +35,7 @@ fn parse_pairs(text: &str) -> Vec<(f64, f64)> {
 pub fn tip_vertical_computed() -> Vec<(f64, f64)> {
     parse_pairs(TIP_VERTICAL_COMPUTED)
 }
+/// Tang & Dowell (2001) at θ0 = 1°: measured tip vertical displacement (m) against U (m/s).
 pub fn tip_vertical_measured() -> Vec<(f64, f64)> {
     parse_pairs(TIP_VERTICAL_MEASURED)
 }
@@ -42,6 +43,7 @@ pub fn tip_vertical_measured() -> Vec<(f64, f64)> {
 pub fn tip_twist_computed() -> Vec<(f64, f64)> {
     parse_pairs(TIP_TWIST_COMPUTED)
 }
+/// Tang & Dowell (2001) at θ0 = 1°: measured tip twist (deg) against U (m/s).
 pub fn tip_twist_measured() -> Vec<(f64, f64)> {
     parse_pairs(TIP_TWIST_MEASURED)
 }
@@ -52,14 +54,22 @@ pub fn tip_twist_measured() -> Vec<(f64, f64)> {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PaperValues {
+    /// Root angle of the paper's results (degrees).
     pub root_angle_deg: f64,
+    /// Aerodynamic strips the paper used.
     pub strips: usize,
+    /// The paper's modal truncation.
     pub modes: PaperModes,
+    /// The static response.
     #[serde(rename = "static")]
     pub statics: PaperStatic,
+    /// The harmonic-balance results.
     pub harmonic_balance: PaperHarmonicBalance,
+    /// The time-marching results.
     pub time_marching: PaperTimeMarching,
+    /// The wind-tunnel test.
     pub experiment: PaperExperiment,
+    /// Which nonlinearity gives the LCO.
     pub mechanism: PaperMechanism,
 }
 
@@ -67,8 +77,11 @@ pub struct PaperValues {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PaperModes {
+    /// Chordwise bending modes.
     pub chord: usize,
+    /// Flapwise bending modes.
     pub flap: usize,
+    /// Torsion modes.
     pub torsion: usize,
 }
 
@@ -78,7 +91,9 @@ pub struct PaperModes {
 pub struct PaperStatic {
     /// Speed where the computed tip flap deflection changes sign (m/s).
     pub tip_deflection_zero_crossing_m_s: f64,
+    /// Speeds of the computed curve (m/s).
     pub computed_speed_range_m_s: [f64; 2],
+    /// Speeds of the measured points (m/s).
     pub measured_speed_range_m_s: [f64; 2],
 }
 
@@ -88,7 +103,9 @@ pub struct PaperStatic {
 pub struct PaperHarmonicBalance {
     /// Speeds where a stable and an unstable LCO coexist: the hysteresis band (m/s).
     pub coexistence_band_m_s: [f64; 2],
+    /// Speeds of the computed branch (m/s).
     pub computed_speed_range_m_s: [f64; 2],
+    /// What the paper's amplitude axis shows (the mid-span flapwise RMS).
     pub amplitude_measure: String,
 }
 
@@ -96,9 +113,13 @@ pub struct PaperHarmonicBalance {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PaperTimeMarching {
+    /// Speed where the response jumps onto the LCO going up (m/s).
     pub jump_up_m_s: f64,
+    /// Speed where the LCO drops to rest going down (m/s).
     pub jump_down_m_s: f64,
+    /// The response diverges above this speed (m/s).
     pub divergence_above_m_s: f64,
+    /// Window of the RMS (s).
     pub rms_window_s: f64,
 }
 
@@ -106,10 +127,15 @@ pub struct PaperTimeMarching {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PaperExperiment {
+    /// Measured jump onto the LCO going up (m/s).
     pub jump_up_m_s: f64,
+    /// Measured drop to rest going down (m/s).
     pub jump_down_m_s: f64,
+    /// Speed where the test was stopped (m/s).
     pub test_stopped_m_s: f64,
+    /// Speeds of the measured points (m/s).
     pub measured_speed_range_m_s: [f64; 2],
+    /// Window of the measured RMS (s).
     pub rms_window_s: f64,
 }
 
@@ -117,7 +143,9 @@ pub struct PaperExperiment {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PaperMechanism {
+    /// Whether the structural nonlinearity alone gives an LCO.
     pub structural_nonlinearity_alone_gives_lco: bool,
+    /// Whether the stall nonlinearity alone gives an LCO.
     pub stall_nonlinearity_alone_gives_lco: bool,
 }
 
@@ -158,9 +186,11 @@ const CASE_REFERENCES: &[(&str, &str)] = &[
 /// Published (or independently measured) numbers of one built-in case, and our present values.
 #[derive(Debug, Clone, serde::Deserialize)]
 pub struct CaseReference {
+    /// The built-in case's name.
     pub case: String,
     /// Where the literature values come from.
     pub source: String,
+    /// The published (or independently measured) values.
     pub literature: ReferenceValues,
     /// stallflutter's values for the case, as recorded in docs/validation.md.
     pub present: ReferenceValues,
@@ -169,10 +199,15 @@ pub struct CaseReference {
 /// The numbers a reference file may give (absent ones are `None`).
 #[derive(Debug, Clone, Default, serde::Deserialize)]
 pub struct ReferenceValues {
+    /// Linear flutter speed (m/s).
     pub flutter_speed_m_s: Option<f64>,
+    /// Flutter frequency (Hz).
     pub flutter_frequency_hz: Option<f64>,
+    /// Flutter frequency (rad/s), where the source gives it so.
     pub flutter_frequency_rad_s: Option<f64>,
+    /// Divergence speed (m/s).
     pub divergence_speed_m_s: Option<f64>,
+    /// Fold speed of the HB branch (m/s).
     pub hb_fold_speed_m_s: Option<f64>,
     /// Tolerance of the tests against the present values (m/s).
     pub tolerance_m_s: Option<f64>,

@@ -15,32 +15,68 @@ use crate::output::{self, OutputError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// Why a study cannot be read, resolved or run.
 #[derive(Debug, thiserror::Error)]
 pub enum StudyError {
+    /// The study file cannot be read.
     #[error("cannot read study file `{path}`: {reason}")]
-    Io { path: String, reason: String },
+    Io {
+        /// The file's path.
+        path: String,
+        /// Why.
+        reason: String,
+    },
+    /// The study text is not valid TOML or not a study.
     #[error("study `{origin}` is not valid: {reason}")]
-    Syntax { origin: String, reason: String },
+    Syntax {
+        /// Where the text came from.
+        origin: String,
+        /// The parser's message.
+        reason: String,
+    },
+    /// A study key with a bad value.
     #[error("study key `{key}`: {reason}")]
-    Invalid { key: String, reason: String },
+    Invalid {
+        /// The study key.
+        key: String,
+        /// Why it is refused.
+        reason: String,
+    },
+    /// The base case is invalid.
     #[error("study base case: {0}")]
     Case(#[from] CaseError),
+    /// The case at one point is invalid.
     #[error("study point {index} ({values}): {source}")]
     Point {
+        /// The point's index.
         index: usize,
+        /// Its key values.
         values: String,
+        /// Why its case is invalid.
         source: CaseError,
     },
+    /// The analysis settings are invalid.
     #[error("study settings: {0}")]
     Setting(#[from] api::SettingError),
+    /// The output directory holds another study.
     #[error("`{dir}` holds a different study (fingerprint {found}, this study {expected}); choose another output directory or remove it")]
     Different {
+        /// The output directory.
         dir: String,
+        /// Fingerprint found there.
         found: String,
+        /// Fingerprint of this study.
         expected: String,
     },
+    /// A point file cannot be read back.
     #[error("point file `{path}`: {reason}")]
-    PointFile { path: String, reason: String },
+    PointFile {
+        /// The file's path.
+        path: String,
+        /// Why.
+        reason: String,
+    },
+    /// Writing the results failed.
     #[error(transparent)]
     Output(#[from] OutputError),
 }
@@ -63,6 +99,7 @@ pub struct Study {
     pub case_toml: String,
     /// The analysis' name and its full settings (defaults filled in).
     pub analysis: String,
+    /// The analysis' settings, every key given (defaults filled in).
     pub settings: toml::Table,
     /// Dotted case keys the points set.
     pub keys: Vec<String>,
@@ -261,6 +298,7 @@ impl Study {
         serde_json::to_string(self).expect("a study always serialises")
     }
 
+    /// A study from its canonical JSON (`study.json`), checked.
     pub fn from_json(text: &str) -> Result<Study, StudyError> {
         let s: Study = serde_json::from_str(text).map_err(|e| StudyError::Syntax {
             origin: "canonical study JSON".into(),
@@ -280,14 +318,17 @@ impl Study {
         format!("{h:016x}")
     }
 
+    /// The analysis with its settings.
     pub fn analysis(&self) -> Result<Analysis, StudyError> {
         Ok(Analysis::from_parts(&self.analysis, self.settings.clone())?)
     }
 
+    /// Number of points.
     pub fn len(&self) -> usize {
         self.points.len()
     }
 
+    /// Whether the study has no point.
     pub fn is_empty(&self) -> bool {
         self.points.is_empty()
     }
@@ -424,14 +465,19 @@ fn cartesian(axes: &[Vec<toml::Value>]) -> Vec<Vec<toml::Value>> {
 /// One finished point, as `points/pNNNNN.json` holds it.
 #[derive(Debug, Clone)]
 pub struct PointRecord {
+    /// The point's index.
     pub index: usize,
+    /// The value of each key at the point.
     pub values: Vec<(String, serde_json::Value)>,
     /// Why the point has no result.
     pub error: Option<String>,
     /// Where the solver stopped, when the error says.
     pub failed_speed_m_s: Option<f64>,
+    /// The solver's residual there, when the error says.
     pub residual: Option<f64>,
+    /// Wall time of the point (s).
     pub wall_time_s: f64,
+    /// The scalar columns of the point's row.
     pub scalars: Vec<(String, Scalar)>,
     /// The analysis' `--json` object.
     pub result: Option<serde_json::Value>,
@@ -479,8 +525,11 @@ impl PointRecord {
 /// What a point file is read back as (to resume and to build the table).
 #[derive(Debug, Clone, Deserialize)]
 pub struct PointSummary {
+    /// The point's index.
     pub index: usize,
+    /// Why the point has no result, if it has none.
     pub error: Option<String>,
+    /// The scalar columns of its row.
     pub scalars: std::collections::BTreeMap<String, Scalar>,
 }
 
@@ -632,6 +681,7 @@ pub fn write_results(out: &Path, study: &Study) -> Result<usize, StudyError> {
 /// How a study run went.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct RunSummary {
+    /// Points of the study.
     pub points: usize,
     /// Points computed by this run.
     pub computed: usize,

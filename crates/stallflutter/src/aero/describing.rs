@@ -45,11 +45,17 @@ pub fn attached_phasors(
 /// τ_r ΔC' α̇ ≈ g0 + gp sin ψ + gq cos ψ.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StallHarmonics {
+    /// Mean c0 of ΔC.
     pub c0: f64,
+    /// Sine part p of ΔC.
     pub p: f64,
+    /// Cosine part q of ΔC.
     pub q: f64,
+    /// Mean g0 of the e-term factor.
     pub g0: f64,
+    /// Sine part gp of the e-term factor.
     pub gp: f64,
+    /// Cosine part gq of the e-term factor.
     pub gq: f64,
     /// α_a the harmonics were computed for.
     pub alpha_a: f64,
@@ -199,9 +205,11 @@ pub struct StallResponse {
     pub coeffs: FilterCoeffs,
     /// Mean C_L2,0 and phasor Ĉ_L2.
     pub cl2_0: f64,
+    /// Phasor Ĉ_L2.
     pub cl2_hat: Complex64,
     /// Mean C_M2,0 and phasor Ĉ_M2.
     pub cm2_0: f64,
+    /// Phasor Ĉ_M2.
     pub cm2_hat: Complex64,
 }
 

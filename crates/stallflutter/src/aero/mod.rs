@@ -66,7 +66,9 @@ pub struct AeroParams {
     pub e_alpha: f64,
     /// Arm of the stall lift deficit C_L2 about the EA (spec §4.4, §4.6): e_q or 0.
     pub e_s: f64,
+    /// Linear ONERA coefficients of the lift (spec §4.2).
     pub lift: OneraLinear,
+    /// Linear ONERA coefficients of the moment (spec §4.3).
     pub moment: OneraLinear,
     /// aero.stall.model == onera.
     pub stall_on: bool,
@@ -98,11 +100,17 @@ pub struct AeroParams {
 /// The stall-filter coefficients a, r, e at one ΔC_L and their ΔC_L-derivatives (spec §4.3).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FilterCoeffs {
+    /// Damping coefficient a.
     pub a: f64,
+    /// Stiffness coefficient r.
     pub r: f64,
+    /// Forcing coefficient e.
     pub e: f64,
+    /// da/dΔC_L.
     pub da: f64,
+    /// dr/dΔC_L.
     pub dr: f64,
+    /// de/dΔC_L.
     pub de: f64,
 }
 
@@ -183,9 +191,13 @@ impl RePolys {
 /// [`StripCoeffs`] of one strip (`L` = f64) or of a pair ([`F2`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LaneCoeffs<L> {
+    /// Attached lift coefficient C_Lγ.
     pub cl_gamma: L,
+    /// Attached moment coefficient C_Mγ.
     pub cm_gamma: L,
+    /// Stall lift coefficient C_L2.
     pub cl2: L,
+    /// Stall moment coefficient C_M2.
     pub cm2: L,
 }
 

@@ -30,7 +30,9 @@ pub const MAX_POLAR_ROWS: usize = 2000;
 /// A bad polar: the row (0-based, if one is at fault) and the reason.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PolarError {
+    /// The row at fault (0-based), if one is.
     pub row: Option<usize>,
+    /// Why.
     pub reason: String,
 }
 
@@ -72,11 +74,17 @@ pub struct PolarDeficit {
 /// ΔC, Γ and their α-derivatives at one angle.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PolarPoint {
+    /// Lift deficit ΔC_L.
     pub dcl: f64,
+    /// dΔC_L/dα (1/rad).
     pub dcl_da: f64,
+    /// Moment deficit ΔC_M.
     pub dcm: f64,
+    /// dΔC_M/dα (1/rad).
     pub dcm_da: f64,
+    /// Γ_L, Γ_M (spec §4.5).
     pub gamma: [f64; 2],
+    /// dΓ_L/dα, dΓ_M/dα (1/rad).
     pub dgamma: [f64; 2],
 }
 
@@ -84,9 +92,13 @@ pub struct PolarPoint {
 /// moment slope changes at angle α_k (rad).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ramp {
+    /// The angle α_k (rad).
     pub angle: f64,
+    /// Change of the lift slope there (1/rad).
     pub d_lift: f64,
+    /// Change of the moment slope there (1/rad).
     pub d_moment: f64,
+    /// `true`: (α − α_k)⁺ (upper side); `false`: (α − α_k)⁻.
     pub upper: bool,
 }
 

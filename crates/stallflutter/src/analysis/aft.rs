@@ -95,6 +95,7 @@ impl WingHb {
         })
     }
 
+    /// The wing at the balance's current speed.
     pub fn model(&self) -> &Model {
         &self.model
     }
@@ -102,6 +103,7 @@ impl WingHb {
     pub fn state_scale(&self) -> &[f64] {
         &self.scale
     }
+    /// ω_ref (rad/s), the frequency of the row weights 1/(ω_ref sᵢ).
     pub fn omega_ref(&self) -> f64 {
         self.omega_ref
     }
@@ -186,6 +188,7 @@ pub struct AftSettings {
     /// is ignored (the points are collected as they come). The metric's unit is one scale of
     /// every unknown and `scale_p` m/s.
     pub continuation: ContinuationSettings,
+    /// Monodromy integration and stability margin of the Floquet labels (spec §6.4).
     pub floquet: FloquetSettings,
     /// Speeds (m/s) between which the branch is followed; it must contain the Hopf point.
     pub speed_range: (f64, f64),
@@ -254,56 +257,107 @@ impl Default for AftSettings {
     }
 }
 
+/// Why the AFT balance, its Hopf start or its branch failed; each says at which speed.
 #[derive(Debug, thiserror::Error)]
 pub enum AftError {
+    /// A setting out of its range (the text says which).
     #[error("invalid AFT settings: {0}")]
     Settings(String),
+    /// The case has a stall-onset delay (semichords), which the AFT balance cannot represent.
     #[error("the AFT harmonic balance has no stall-onset delay (spec §4.7), but the case sets aero.stall.onset_delay_semichords = {0}; set it to 0 to compare with AFT")]
     OnsetDelay(f64),
+    /// The model at a speed cannot be built.
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// The flutter sweep that finds the Hopf point.
     #[error(transparent)]
     Flutter(#[from] FlutterError),
+    /// The static state at the Hopf point.
     #[error(transparent)]
     Static(#[from] StaticError),
+    /// The generic balance could not be set up.
     #[error(transparent)]
     Hb(#[from] HbError),
+    /// No flutter point in the speeds searched.
     #[error("no flutter (Hopf) point between {from:.3} and {to:.3} m/s: no LCO branch to follow (widen the speed range to search further)")]
-    NoHopf { from: f64, to: f64 },
+    NoHopf {
+        /// Lowest speed searched (m/s).
+        from: f64,
+        /// Highest speed searched (m/s).
+        to: f64,
+    },
+    /// The case is linear: its Hopf point starts neutral cycles, not an LCO.
     #[error(transparent)]
     Linear(#[from] lco::LinearSystem),
+    /// The Hopf point lies outside the branch's speed range.
     #[error(
         "the Hopf point U = {speed:.4} m/s lies outside the speed range [{lo:.4}, {hi:.4}] m/s"
     )]
-    HopfOutside { speed: f64, lo: f64, hi: f64 },
+    HopfOutside {
+        /// Hopf speed (m/s).
+        speed: f64,
+        /// Lower end of the range (m/s).
+        lo: f64,
+        /// Upper end of the range (m/s).
+        hi: f64,
+    },
+    /// The secant refinement of the Hopf speed did not converge.
     #[error("Hopf refinement near U = {speed:.6} m/s did not converge: Re λ = {growth:.3e} 1/s after {iterations} secant steps")]
     HopfRefinement {
+        /// Last speed (m/s).
         speed: f64,
+        /// Growth rate Re λ there (1/s).
         growth: f64,
+        /// Secant steps made.
         iterations: usize,
     },
+    /// The first cycle off the Hopf point could not be built.
     #[error("Hopf start at U = {speed:.6} m/s: {source}")]
-    HopfStart { speed: f64, source: HopfError },
+    HopfStart {
+        /// Hopf speed (m/s).
+        speed: f64,
+        /// Why.
+        source: HopfError,
+    },
+    /// The continuation failed before its first point.
     #[error("LCO continuation from the Hopf point U = {speed:.6} m/s failed: {source}")]
     Continuation {
+        /// Hopf speed (m/s).
         speed: f64,
+        /// Why.
         source: ContinuationError,
     },
+    /// The Floquet multipliers of a cycle could not be computed.
     #[error("Floquet analysis of the cycle at U = {speed:.4} m/s (mid-span RMS {amplitude_mm:.3} mm): {source}")]
     Floquet {
+        /// Airspeed U (m/s).
         speed: f64,
+        /// Mid-span RMS of the cycle (mm).
         amplitude_mm: f64,
+        /// Why.
         source: FloquetError,
     },
+    /// Newton on one cycle ([`aft_point`]) did not converge.
     #[error("AFT Newton at U = {speed:.4} m/s from a guess of mid-span RMS {amplitude_mm:.3} mm failed (residual ‖R‖∞ = {residual:.3e}): {source}")]
     Newton {
+        /// Airspeed U (m/s).
         speed: f64,
+        /// Mid-span RMS of the guess (mm).
         amplitude_mm: f64,
+        /// ‖R‖∞ where it stopped (row-scaled).
         residual: f64,
+        /// Why.
         source: NewtonError,
     },
+    /// Newton converged onto the static equilibrium: no cycle near the guess.
     #[error("AFT Newton at U = {speed:.4} m/s from a guess of mid-span RMS {amplitude_mm:.3} mm fell onto the static equilibrium (no LCO near the guess)")]
-    Equilibrium { speed: f64, amplitude_mm: f64 },
+    Equilibrium {
+        /// Airspeed U (m/s).
+        speed: f64,
+        /// Mid-span RMS of the guess (mm).
+        amplitude_mm: f64,
+    },
+    /// An unusable guess (the text says why).
     #[error("AFT guess: {0}")]
     Guess(String),
 }
@@ -313,11 +367,21 @@ pub enum AftError {
 pub enum AftGuess<'a> {
     /// HB unknowns [a₀, a₁, b₁, …, a_H′, b_H′, ω] of `harmonics` = H′ harmonics (e.g. a branch
     /// point); padded with zeros or truncated to the H asked for.
-    Coefficients { harmonics: usize, x: &'a [f64] },
+    Coefficients {
+        /// H′, the harmonics of `x`.
+        harmonics: usize,
+        /// The coefficients and ω.
+        x: &'a [f64],
+    },
     /// A state on (or near) the cycle, e.g. the end of a time-marching run, and the cycle's
     /// frequency (approximate: Newton corrects it): one period is integrated from it (RK4,
     /// no onset gates) and projected on the harmonics.
-    State { y: &'a [f64], frequency_hz: f64 },
+    State {
+        /// The state y (length of the model's state).
+        y: &'a [f64],
+        /// The cycle's frequency (Hz).
+        frequency_hz: f64,
+    },
 }
 
 /// Functionals on the state used for the outputs (spec §6.5).
@@ -611,6 +675,7 @@ fn peak_tip_twist(layout: HbLayout, probes: &Probes, x: &[f64], samples: usize) 
 /// An AFT branch with the HB unknowns of its points (for restarts and comparisons).
 #[derive(Debug, Clone)]
 pub struct AftBranch {
+    /// The branch record (as every formulation writes it).
     pub lco: LcoBranch,
     /// HB unknowns [a₀, a₁, b₁, …, a_H, b_H, ω] of `lco.branch[i]`.
     pub orbits: Vec<Vec<f64>>,
@@ -621,6 +686,7 @@ pub struct AftBranch {
 }
 
 impl AftBranch {
+    /// The layout of `orbits`.
     pub fn layout(&self) -> HbLayout {
         HbLayout {
             n: self.n_states,

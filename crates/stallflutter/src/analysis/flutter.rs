@@ -10,8 +10,10 @@ use faer::{c64, MatRef};
 use serde::Serialize;
 use std::sync::Arc;
 
+/// Settings of the flutter sweep (spec §6.2).
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FlutterSettings {
+    /// The static branch the eigenvalues are taken about.
     pub statics: StaticSettings,
     /// Speed resolution of the flutter and divergence speeds (m/s).
     pub tol: f64,
@@ -29,10 +31,14 @@ impl Default for FlutterSettings {
     }
 }
 
+/// One speed of a tracked branch (V-g, V-f).
 #[derive(Debug, Clone, Serialize)]
 pub struct BranchPoint {
+    /// Airspeed U (m/s).
     pub speed_m_s: f64,
+    /// Frequency (Hz).
     pub frequency_hz: f64,
+    /// Damping ratio ζ.
     pub damping_ratio: f64,
 }
 
@@ -80,40 +86,58 @@ impl<'de> serde::Deserialize<'de> for ModeLabel {
 pub struct Branch {
     /// In-vacuo mode the branch starts from.
     pub kind: ModeLabel,
+    /// Frequency and damping of the branch at each speed of the sweep.
     pub points: Vec<BranchPoint>,
 }
 
+/// Linear flutter and divergence of a speed sweep (spec §6.2): the speeds found, the range
+/// searched and every tracked branch (V-g, V-f).
 #[derive(Debug, Clone, Serialize)]
 pub struct FlutterResult {
+    /// Linear flutter speed U_F (m/s), if found.
     pub flutter_speed_m_s: Option<f64>,
+    /// Frequency at U_F (Hz).
     pub flutter_frequency_hz: Option<f64>,
+    /// The in-vacuo mode whose branch goes unstable first.
     pub flutter_mode: Option<ModeLabel>,
+    /// Divergence speed U_D (m/s), if found.
     pub divergence_speed_m_s: Option<f64>,
     /// Where the static branch ends (second-order theory, spec §3.1), if inside the sweep.
     pub static_fold_speed_m_s: Option<f64>,
     /// First and last speed of the sweep (m/s): where "none" was looked for.
     pub swept_m_s: [f64; 2],
+    /// The aeroelastic branches, tracked by mode shape.
     pub branches: Vec<Branch>,
 }
 
+/// Why a flutter sweep or an eigen solve failed.
 #[derive(Debug, thiserror::Error)]
 pub enum FlutterError {
+    /// The static state the eigenvalues are taken about.
     #[error(transparent)]
     Static(#[from] StaticError),
+    /// The model at a speed cannot be built.
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// The gravity equilibrium or in-vacuo modes that name the branches.
     #[error("gravity equilibrium: {0}")]
     Modes(#[from] modes::ModesError),
+    /// The dense eigen solve of A⁻¹∂f/∂y failed.
     #[error(
         "eigenvalue decomposition of the {n}×{n} Jacobian failed at U = {speed} m/s: {reason}"
     )]
     Eigen {
+        /// Airspeed U (m/s).
         speed: f64,
+        /// Size of the Jacobian (states).
         n: usize,
+        /// Why.
         reason: EigenFailure,
     },
+    /// No eigenvalue with a non-zero imaginary part at a speed (m/s).
     #[error("no oscillatory eigenvalue at U = {0} m/s")]
     NoOscillatory(f64),
+    /// The speeds are not ascending and positive.
     #[error("flutter sweep needs ascending positive speeds")]
     Speeds,
 }
@@ -121,6 +145,7 @@ pub enum FlutterError {
 /// One eigen-solution of the linearised system.
 #[derive(Debug, Clone)]
 pub struct EigenPair {
+    /// Eigenvalue λ (1/s).
     pub value: c64,
     /// Structural displacement part of the eigenvector (first n components).
     pub shape: Vec<c64>,
@@ -129,6 +154,7 @@ pub struct EigenPair {
 }
 
 impl EigenPair {
+    /// |Im λ| / 2π (Hz).
     pub fn frequency_hz(&self) -> f64 {
         self.value.im.abs() / (2.0 * std::f64::consts::PI)
     }
@@ -163,13 +189,21 @@ pub fn eigen_at(model: &Model, x: &[f64]) -> Result<Vec<EigenPair>, FlutterError
 /// Why a bounded eigen solve gave no result.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EigenFailure {
+    /// The matrix has a NaN or infinite entry.
     #[error("the Jacobian has a non-finite entry at ({row}, {col})")]
-    NonFinite { row: usize, col: usize },
+    NonFinite {
+        /// Row of the entry.
+        row: usize,
+        /// Column of the entry.
+        col: usize,
+    },
+    /// The QR iteration did not converge within its bound.
     #[error(
         "the QR iteration did not converge within its bound (30·max(10, n) sweeps), neither on \
          the matrix nor on its balanced form"
     )]
     NoConvergence,
+    /// The solve returned NaN or infinite eigenvalues.
     #[error("the eigen solve returned non-finite eigenvalues")]
     NonFiniteResult,
 }
@@ -418,10 +452,15 @@ pub fn sweep(
 /// solve and static solution, which grows as n³ with the number of states n.
 #[derive(Debug, Clone, Copy)]
 pub struct SweepProgress {
+    /// Speeds done.
     pub done: usize,
+    /// Speeds in all.
     pub total: usize,
+    /// The last speed done (m/s).
     pub speed: f64,
+    /// States of the model (the size of the eigenproblem).
     pub states: usize,
+    /// Wall time of the last speed (s).
     pub last_step_s: f64,
 }
 

@@ -21,10 +21,15 @@ const STRUCTURAL_SAMPLES: usize = 16;
 /// A classical HB point, unpacked.
 #[derive(Debug, Clone)]
 pub struct HbPoint {
+    /// Airspeed U (m/s).
     pub speed: f64,
+    /// Frequency ω of the cycle (rad/s).
     pub omega: f64,
+    /// Mean X_0 of the structural coordinates.
     pub x0: Vec<f64>,
+    /// Sine part X_s of the first harmonic.
     pub xs: Vec<f64>,
+    /// Cosine part X_c of the first harmonic (X_c,Φ1 = 0: the phase condition).
     pub xc: Vec<f64>,
 }
 
@@ -37,6 +42,7 @@ impl HbPoint {
             .map(|(&c, &s)| C64::new(c, -s))
             .collect()
     }
+    /// ω / 2π (Hz).
     pub fn frequency_hz(&self) -> f64 {
         self.omega / (2.0 * PI)
     }
@@ -45,11 +51,13 @@ impl HbPoint {
 /// The classical HB residual of the wing, as a continuation problem in U.
 #[derive(Debug, Clone)]
 pub struct ClassicalHb {
+    /// The wing at the current speed of the residual.
     pub model: Model,
     /// Relative step of the finite-difference Jacobian.
     pub fd_step: f64,
     /// RK4 steps per period and stability margin of the Floquet labels (spec §6.4).
     pub floquet_steps: usize,
+    /// Stable iff every non-trivial |μ| < 1 − this.
     pub floquet_tolerance: f64,
     phi0: usize,
     scratch: EvalScratch,
@@ -97,6 +105,8 @@ impl EvalScratch {
 }
 
 impl ClassicalHb {
+    /// The residual of `model`'s wing (spec §6.3a), with the default difference step and
+    /// Floquet settings.
     pub fn new(model: &Model) -> ClassicalHb {
         let phi0 = model.structure().phi_index(0);
         ClassicalHb {
@@ -109,6 +119,7 @@ impl ClassicalHb {
         }
     }
 
+    /// Number of unknowns 3n (n structural coordinates).
     pub fn dim(&self) -> usize {
         3 * self.model.n_coords()
     }
@@ -124,6 +135,7 @@ impl ClassicalHb {
         x
     }
 
+    /// The point of the unknown vector `x` at airspeed `speed` (m/s).
     pub fn unpack(&self, x: &[f64], speed: f64) -> HbPoint {
         let n = self.model.n_coords();
         let mut xc = x[2 * n..3 * n].to_vec();
@@ -320,38 +332,62 @@ use crate::model::ModelError;
 use crate::nl::continuation::{ContinuationError, ContinuationSettings, Start, StartDirection};
 use crate::nl::floquet::{MonodromyRk4, SparseRows};
 
+/// Why the classical HB branch could not be started or followed.
 #[derive(Debug, thiserror::Error)]
 pub enum HbError {
+    /// The model at a speed cannot be built.
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// The flutter sweep that finds the Hopf point.
     #[error(transparent)]
     Flutter(#[from] FlutterError),
+    /// The static state at the Hopf point.
     #[error(transparent)]
     Static(#[from] StaticError),
+    /// No flutter point in the speeds searched: no branch to start.
     #[error("no flutter (Hopf) point in {lo}–{hi} m/s: there is no LCO branch to start (widen the speed range to search further)")]
-    NoHopf { lo: f64, hi: f64 },
+    NoHopf {
+        /// Lowest speed searched (m/s).
+        lo: f64,
+        /// Highest speed searched (m/s).
+        hi: f64,
+    },
+    /// The case is linear: its Hopf point starts neutral cycles, not an LCO.
     #[error(transparent)]
     Linear(#[from] lco::LinearSystem),
+    /// The continuation failed before its first point.
     #[error("LCO branch: {0}")]
     Continuation(#[from] ContinuationError),
+    /// A setting out of its range (the text says which).
     #[error("invalid classical HB settings: {0}")]
     Settings(String),
+    /// The Floquet multipliers of a point could not be computed.
     #[error("Floquet analysis at U = {speed:.4} m/s failed: {reason}")]
-    Floquet { speed: f64, reason: String },
+    Floquet {
+        /// Airspeed U of the point (m/s).
+        speed: f64,
+        /// Why.
+        reason: String,
+    },
 }
 
 /// Floquet stability of one periodic solution.
 #[derive(Debug, Clone)]
 pub struct FloquetLabel {
+    /// Eigenvalues μ of the monodromy matrix.
     pub multipliers: Vec<num_complex::Complex64>,
+    /// Largest |μ| other than the trivial multiplier.
     pub max_nontrivial: f64,
+    /// |μ_trivial − 1|: accuracy of the orbit and of the monodromy integration.
     pub trivial_error: f64,
+    /// Whether it is stable (Floquet multipliers strictly inside the unit circle, spec §6.4).
     pub stable: bool,
 }
 
 /// Samples of a periodic orbit of the full model with the onset gates along it.
 #[derive(Debug, Clone)]
 pub struct Orbit {
+    /// The state y of the full model (spec §5) at each sample.
     pub states: Vec<Vec<f64>>,
     /// Per sample, per strip: stall switched on (spec §4.7); all true without onset delay.
     pub gates: Vec<Vec<bool>>,
@@ -554,9 +590,12 @@ pub fn floquet_along(
 pub struct ClassicalSettings {
     /// Speeds the branch may visit (m/s).
     pub speed_range: (f64, f64),
+    /// Step control and point limit of the continuation (its interval and scales are set
+    /// from `speed_range` and the wing).
     pub continuation: ContinuationSettings,
     /// RK4 steps per period of the monodromy integration.
     pub floquet_steps: usize,
+    /// Stable iff every non-trivial |μ| < 1 − this.
     pub floquet_tolerance: f64,
     /// Mid-span RMS of the first point off the Hopf point (m).
     pub start_amplitude: f64,

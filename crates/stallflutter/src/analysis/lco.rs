@@ -16,25 +16,33 @@ use std::ops::ControlFlow;
 /// The Hopf point: the linear flutter point of spec §6.2, where the LCO branch starts.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Hopf {
+    /// Airspeed U (m/s).
     pub speed_m_s: f64,
+    /// Frequency (Hz).
     pub frequency_hz: f64,
 }
 
 /// A fold (saddle-node of cycles): the speed turns back along the branch.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct FoldPoint {
+    /// Airspeed U (m/s).
     pub speed_m_s: f64,
+    /// RMS of the mid-span flapwise displacement over the cycle (mm), the paper's LCO amplitude.
     pub rms_midspan_mm: f64,
+    /// Frequency (Hz).
     pub frequency_hz: f64,
 }
 
 /// One LCO of the branch.
 #[derive(Debug, Clone, Serialize)]
 pub struct LcoPoint {
+    /// Airspeed U (m/s).
     pub speed_m_s: f64,
     /// RMS of the mid-span flapwise displacement (the paper's amplitude), mm.
     pub rms_midspan_mm: f64,
+    /// Frequency (Hz).
     pub frequency_hz: f64,
+    /// Whether it is stable (Floquet multipliers strictly inside the unit circle, spec §6.4).
     pub stable: bool,
     /// Largest modulus of the non-trivial Floquet multipliers.
     pub max_floquet: f64,
@@ -86,9 +94,13 @@ impl std::fmt::Display for Method {
 pub struct LcoBranch {
     /// The formulation (spec §6.3a or §6.3b).
     pub method: Method,
+    /// Harmonics H of the balance (1 for the classical one).
     pub harmonics: usize,
+    /// The Hopf point the branch starts from.
     pub hopf: Hopf,
+    /// Folds of the branch, in order along it.
     pub folds: Vec<FoldPoint>,
+    /// The points of the branch, in order from the Hopf point.
     pub branch: Vec<LcoPoint>,
     /// Speed range in which a stable LCO and the stable static state coexist.
     pub coexistence_m_s: Option<[f64; 2]>,
@@ -136,7 +148,9 @@ impl LcoBranch {
 /// Where a branch ended: the last accepted point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LastPoint {
+    /// Airspeed U (m/s).
     pub speed_m_s: f64,
+    /// RMS of the mid-span flapwise displacement over the cycle (mm), the paper's LCO amplitude.
     pub rms_midspan_mm: f64,
 }
 
@@ -145,27 +159,40 @@ pub struct LastPoint {
 pub enum BranchStop {
     /// The continuation's point limit.
     PointLimit {
+        /// The limit (points).
         limit: usize,
+        /// The last point.
         last: Option<LastPoint>,
     },
     /// The branch reached (`landed`) or left the speed range at `bound` (m/s).
     SpeedBound {
+        /// The bound (m/s).
         bound: f64,
+        /// Whether the last point lies on the bound.
         landed: bool,
+        /// The last point.
         last: Option<LastPoint>,
     },
     /// A cycle's tip twist (amplitude, or peak over the cycle when `peak_deg` is given)
     /// passed the bound `limit_deg`: beyond it the beam model is not valid (spec §6.5).
     TipTwist {
+        /// The bound (degrees).
         limit_deg: f64,
+        /// The peak tip twist over the cycle (degrees; the AFT balance's), if known.
         peak_deg: Option<f64>,
+        /// The last point.
         last: Option<LastPoint>,
     },
     /// The observer stopped the branch for another reason.
-    Observer { last: Option<LastPoint> },
+    Observer {
+        /// The last point.
+        last: Option<LastPoint>,
+    },
     /// The continuation failed after the points found (which stand).
     Failed {
+        /// The continuation's error.
         error: String,
+        /// The last point before it.
         last: Option<LastPoint>,
     },
 }
@@ -317,6 +344,7 @@ pub fn is_linear(case: &Case) -> bool {
 #[derive(Debug, Clone, Copy, thiserror::Error)]
 #[error("no LCO: the system is linear (structure.nonlinearity = linear, aero.stall.model = none): its flutter point at {:.4} m/s, {:.3} Hz starts neutral cycles of any amplitude at that one speed, not a limit cycle; switch on a nonlinearity to follow an LCO branch", hopf.speed_m_s, hopf.frequency_hz)]
 pub struct LinearSystem {
+    /// The Hopf point the branch starts from.
     pub hopf: Hopf,
 }
 
@@ -450,6 +478,7 @@ pub struct Traced {
     pub branch: Vec<LcoPoint>,
     /// Each fold: the index of the first point after it, its unknowns and its speed.
     pub folds: Vec<(usize, Vec<f64>, f64)>,
+    /// Why it stopped.
     pub stop: BranchStop,
 }
 

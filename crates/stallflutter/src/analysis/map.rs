@@ -29,6 +29,8 @@ use crate::nl::{
     NewtonSettings, Parameter, SecondParameter, SpecialPoint, StartDirection, Window,
 };
 
+/// Settings of the flutter map ([`flutter_map`]): the case key, its range, the speed window
+/// and the continuation.
 #[derive(Debug, Clone)]
 pub struct MapSettings {
     /// Dotted case key of p₁ (e.g. `environment.root_angle_deg`).
@@ -39,14 +41,18 @@ pub struct MapSettings {
     pub speeds: (f64, f64),
     /// Speed samples of the flutter sweep that finds the start (ascending inside `speeds`).
     pub sweep_points: usize,
+    /// The flutter sweep that finds the start.
     pub flutter: FlutterSettings,
     /// Arclength step bounds (weighted metric: key and U scaled by their window sizes).
     pub ds: f64,
+    /// Largest arclength step (same metric).
     pub ds_max: f64,
+    /// Bound on the points of the curve.
     pub max_points: usize,
 }
 
 impl MapSettings {
+    /// The defaults for `key` over `range` and the speed window `speeds` (m/s).
     pub fn new(key: &str, range: (f64, f64), speeds: (f64, f64)) -> Self {
         MapSettings {
             key: key.to_string(),
@@ -64,10 +70,14 @@ impl MapSettings {
     }
 }
 
+/// One point of the flutter (Hopf) curve in the plane (key, U).
 #[derive(Debug, Clone, Serialize)]
 pub struct MapHopfPoint {
+    /// Value of the case key (case units).
     pub param: f64,
+    /// Airspeed U (m/s).
     pub speed_m_s: f64,
+    /// Frequency (Hz).
     pub frequency_hz: f64,
     /// The flutter mode the curve follows (named by the sweep at its start, e.g. "torsion-1";
     /// the curve is continued in that eigenpair, so the name holds along it).
@@ -79,6 +89,7 @@ pub struct MapHopfPoint {
     pub state: Vec<f64>,
 }
 
+/// A special point of the flutter curve.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapSpecialPoint {
     /// "generalized-hopf", "l1-sign-jump" (l₁ changes sign by a jump, not through zero),
@@ -87,44 +98,68 @@ pub struct MapSpecialPoint {
     /// the curve is the flutter condition of the other, unphysical sheet of equilibria),
     /// "window-exit".
     pub kind: String,
+    /// Value of the case key (case units).
     pub param: f64,
+    /// Airspeed U (m/s).
     pub speed_m_s: f64,
     /// Window exits: the edge ("param-min", "param-max", "speed-min", "speed-max") and the
     /// unit direction (d param, dU) in which the curve leaves (plain units).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub edge: Option<String>,
+    /// Window exits: the unit direction (d param, dU) of the exit.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub direction: Option<[f64; 2]>,
 }
 
+/// The flutter map: the Hopf curve in the plane (key, U) and its special points.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapResult {
+    /// The case key of the first parameter.
     pub key: String,
+    /// The points of the curve, in order along it.
     pub hopf_curve: Vec<MapHopfPoint>,
+    /// Its special points.
     pub special_points: Vec<MapSpecialPoint>,
     /// Why the curve ended.
     pub stop: String,
 }
 
+/// Why the flutter map could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum MapError {
+    /// A setting out of its range (the text says which).
     #[error("map settings: {0}")]
     Settings(String),
+    /// The key cannot be set to a value of its range.
     #[error("case key {key}: {reason}")]
-    Case { key: String, reason: String },
+    Case {
+        /// The dotted case key.
+        key: String,
+        /// Why.
+        reason: String,
+    },
+    /// The flutter sweep that finds the start.
     #[error(transparent)]
     Flutter(#[from] flutter::FlutterError),
+    /// A static equilibrium on the curve.
     #[error(transparent)]
     Static(#[from] statics::StaticError),
+    /// No flutter point at the start of the key's range.
     #[error("no flutter point at {key} = {value} in {lo}–{hi} m/s: the map needs a start on the Hopf curve")]
     NoStart {
+        /// The dotted case key.
         key: String,
+        /// Its value at the start.
         value: f64,
+        /// Lowest speed searched (m/s).
         lo: f64,
+        /// Highest speed searched (m/s).
         hi: f64,
     },
+    /// The two-parameter continuation failed.
     #[error("Hopf curve: {0}")]
     Curve(#[from] crate::nl::TwoParamError),
+    /// The wing's vector field (the AFT system) could not be built.
     #[error("AFT system: {0}")]
     Aft(#[from] crate::analysis::aft::AftError),
 }

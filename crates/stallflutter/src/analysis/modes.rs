@@ -12,8 +12,10 @@ use stallflutter_nl::{newton, NewtonError, NewtonSettings};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
+/// Settings of the gravity equilibrium and the natural modes ([`run`], spec §3.3).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ModesSettings {
+    /// Newton tolerances and iteration bound.
     pub newton: NewtonSettings,
     /// Gravity increments tried when Newton from the undeformed state fails at full load.
     pub load_steps: usize,
@@ -28,26 +30,49 @@ impl Default for ModesSettings {
     }
 }
 
+/// Why the gravity equilibrium or the natural modes could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModesError {
+    /// The structure cannot be assembled.
     #[error(transparent)]
     Structure(#[from] StructureError),
+    /// Newton did not converge on the gravity equilibrium (spec §3.3).
     #[error("gravity equilibrium at θ0 = {root_angle_deg:.3}°{stage} failed: residual ‖r‖∞ = {residual_norm:.3e} N: {source}")]
     Equilibrium {
+        /// Root angle of attack θ0 (degrees).
         root_angle_deg: f64,
         /// Which load step failed, if load stepping was used.
         stage: String,
+        /// ‖residual‖∞ where it stopped.
         residual_norm: f64,
+        /// The underlying error.
         source: NewtonError,
     },
+    /// The equilibrium found is statically unstable: the gravity load lies beyond the fold.
     #[error("gravity equilibrium at θ0 = {root_angle_deg:.3}°{stage} is statically unstable (tangent stiffness not positive definite): the load lies beyond the fold of the truncated beam theory (spec §3.1)")]
-    Unstable { root_angle_deg: f64, stage: String },
+    Unstable {
+        /// Root angle of attack θ0 (degrees).
+        root_angle_deg: f64,
+        /// Which load step, if load stepping was used.
+        stage: String,
+    },
+    /// A state of the wrong length was given.
     #[error("the state has {got} coordinates, the structure has {expected}")]
-    StateLength { expected: usize, got: usize },
+    StateLength {
+        /// The structure's coordinates n_s.
+        expected: usize,
+        /// Length of the state given.
+        got: usize,
+    },
+    /// The state given contains NaN or infinity.
     #[error("the state is not finite")]
     NonFiniteState,
+    /// The eigenvalue solver failed.
     #[error("eigenvalues of the linearised structure could not be computed: {reason}")]
-    Eigen { reason: String },
+    Eigen {
+        /// The solver's message.
+        reason: String,
+    },
 }
 
 /// One natural mode about a (deformed) state.
@@ -57,6 +82,7 @@ pub struct NaturalMode {
     pub frequency_hz: f64,
     /// ζ = −Re λ / |λ| (spec §6.2).
     pub damping_ratio: f64,
+    /// Which kind of mode (flap, chord or torsion).
     pub kind: ModeKind,
     /// Generalised coordinates, scaled so that the largest-magnitude entry is +1.
     pub shape: Vec<f64>,
@@ -67,18 +93,26 @@ pub struct NaturalMode {
 /// Tip displacement and twist (spec §1).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct TipDeflection {
+    /// Flapwise deflection w (m).
     pub flap_m: f64,
+    /// Chordwise deflection v (m).
     pub chord_m: f64,
     /// w cos θ0 + v sin θ0, positive up.
     pub vertical_m: f64,
+    /// Twist φ (degrees).
     pub twist_deg: f64,
 }
 
+/// The gravity equilibrium at U = 0 and the natural modes about it (in vacuo, spec §3.3).
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ModesResult {
+    /// Root angle of attack θ0 (degrees).
     pub root_angle_deg: f64,
+    /// Structural coordinates X of the gravity equilibrium.
     pub equilibrium: Vec<f64>,
+    /// Tip deflection of the equilibrium.
     pub tip: TipDeflection,
+    /// The natural modes, in order of frequency.
     pub modes: Vec<NaturalMode>,
 }
 
@@ -283,8 +317,11 @@ pub fn run(wing: &Arc<Wing>, settings: &ModesSettings) -> Result<ModesResult, Mo
 /// One natural mode as `modes --json` prints it.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ModeJson {
+    /// Frequency (Hz).
     pub frequency_hz: f64,
+    /// Damping ratio ζ.
     pub damping_ratio: f64,
+    /// Which kind of mode (flap, chord or torsion).
     pub kind: crate::structure::ModeKind,
     /// Generalised coordinates [V; W; Φ] of the shape, max-abs normalised.
     pub shape: Vec<f64>,
@@ -293,8 +330,11 @@ pub struct ModeJson {
 /// The gravity equilibrium and natural modes as `modes --json` prints them.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ModesJson {
+    /// Root angle of attack θ0 (degrees).
     pub root_angle_deg: f64,
+    /// Tip deflection of the equilibrium.
     pub tip: TipDeflection,
+    /// The natural modes, in order of frequency.
     pub modes: Vec<ModeJson>,
 }
 

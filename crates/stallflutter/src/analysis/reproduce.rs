@@ -22,11 +22,16 @@ use crate::model::Wing;
 use serde::Serialize;
 use std::sync::Arc;
 
+/// What [`reproduce`] runs, at which speeds and resolutions.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ReproduceSettings {
+    /// Speeds of the static sweep (m/s).
     pub static_speeds: Vec<f64>,
+    /// Speeds of the flutter sweep (m/s).
     pub flutter_speeds: Vec<f64>,
+    /// Speed window of the LCO branch (m/s).
     pub hb_range: (f64, f64),
+    /// The classical HB branch (paper Fig. 3).
     pub hb: ClassicalSettings,
     /// The paper's time-marching protocol (Fig. 4).
     pub march: SweepSettings,
@@ -154,19 +159,28 @@ impl ReproduceSettings {
 /// Flutter speed, fold and hysteresis band at one root angle.
 #[derive(Debug, Clone, Serialize)]
 pub struct RootAnglePoint {
+    /// Root angle of attack θ0 (degrees).
     pub root_angle_deg: f64,
+    /// Linear flutter speed U_F (m/s), if found.
     pub flutter_speed_m_s: Option<f64>,
+    /// Frequency at U_F (Hz).
     pub flutter_frequency_hz: Option<f64>,
+    /// Speed where the static branch folds (m/s), if it does within the sweep (spec §3.1).
     pub fold_speed_m_s: Option<f64>,
+    /// Speeds where a stable LCO and the stable static state coexist (m/s).
     pub coexistence_m_s: Option<[f64; 2]>,
     /// Why no band could be computed, if none.
     pub note: Option<String>,
 }
 
+/// The analyses with the paper's literal stall model ([`literal`]).
 #[derive(Debug, Clone, Serialize)]
 pub struct LiteralModel {
+    /// Its classical HB branch, if it could be followed.
     pub hb: Option<LcoBranch>,
+    /// Why there is no branch, if none.
     pub hb_error: Option<String>,
+    /// Its time marching.
     pub march: SweepResult,
 }
 
@@ -182,6 +196,7 @@ pub struct Applies {
 }
 
 impl Applies {
+    /// What applies to `case`.
     pub fn to(case: &Case) -> Applies {
         let structural = case.structure.nonlinearity != Nonlinearity::Linear;
         let stall = case.aero.stall.model != StallModel::None;
@@ -197,34 +212,52 @@ impl Applies {
 pub const LINEAR_SYSTEM: &str =
     "no LCO: the system is linear (structure.nonlinearity = \"linear\", aero.stall.model = \"none\")";
 
+/// Everything [`reproduce`] computed for a case (spec §7).
 #[derive(Debug, Clone, Serialize)]
 pub struct Reproduction {
+    /// Name of the case.
     pub case_name: String,
+    /// The resolved case as TOML (reads back to the same case).
     pub case_toml: String,
+    /// Which analyses applied.
     pub applies: Applies,
+    /// The static branch (paper Fig. 2).
     pub statics: StaticResult,
+    /// Linear flutter and divergence.
     pub flutter: FlutterResult,
+    /// The classical HB branch (paper Fig. 3), if one applies and could be followed.
     pub hb: Option<LcoBranch>,
     /// Why there is no HB branch, if none.
     pub hb_error: Option<String>,
+    /// The time-marching sweep (paper Fig. 4).
     pub march: SweepResult,
+    /// The ablation of spec §6.6 (empty where it does not apply).
     pub ablation: Vec<AblationRow>,
+    /// The literal stall model (the paper's wing only).
     pub literal: Option<LiteralModel>,
+    /// Flutter speed, fold and band against root angle (the paper's wing only).
     pub root_angle: Vec<RootAnglePoint>,
 }
 
+/// Why an analysis of [`reproduce`] failed; each names the analysis.
 #[derive(Debug, thiserror::Error)]
 pub enum ReproduceError {
+    /// The static branch.
     #[error("static response: {0}")]
     Static(#[from] statics::StaticError),
+    /// The flutter sweep.
     #[error("flutter: {0}")]
     Flutter(#[from] flutter::FlutterError),
+    /// The classical HB branch.
     #[error("harmonic balance: {0}")]
     Hb(#[from] HbError),
+    /// A time-marching sweep.
     #[error("time marching: {0}")]
     Sweep(#[from] SweepError),
+    /// The model at a speed cannot be built.
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
+    /// The default speed ranges of a case without them.
     #[error("default speed ranges: {0}")]
     Speeds(#[from] SpeedsError),
 }

@@ -123,9 +123,13 @@ pub fn search_flutter(
 /// The default ranges of every analysis of one wing.
 #[derive(Debug, Clone, Serialize)]
 pub struct DefaultRanges {
+    /// Speeds of the static sweep (m/s).
     pub static_speeds: Vec<f64>,
+    /// Speeds of the flutter sweep (m/s).
     pub flutter_speeds: Vec<f64>,
+    /// Speeds of the time-marching sweep (m/s).
     pub march_speeds: Vec<f64>,
+    /// Speed window of the LCO branches (m/s).
     pub hb_speeds: (f64, f64),
     /// The flutter search, if a range had to be derived.
     pub search: Option<FlutterSearch>,
@@ -134,8 +138,11 @@ pub struct DefaultRanges {
 /// Why a default range cannot be derived.
 #[derive(Debug, thiserror::Error)]
 pub enum SpeedsError {
+    /// The flutter search failed.
     #[error(transparent)]
     Flutter(#[from] FlutterError),
+    /// The search found no flutter, divergence or fold up to its bound (the text says what
+    /// was searched and how to widen it).
     #[error("{0}")]
     NothingFound(String),
 }

@@ -12,8 +12,10 @@ use faer::Mat;
 use serde::Serialize;
 use std::sync::Arc;
 
+/// Settings of the static branch (spec §6.1): Newton, the fold resolution, the speed step.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct StaticSettings {
+    /// Newton tolerances and iteration bound.
     pub newton: NewtonSettings,
     /// Speed resolution of the fold location (m/s).
     pub fold_tol: f64,
@@ -39,13 +41,21 @@ impl Default for StaticSettings {
 /// One point of the static branch (JSON/CSV field names carry units).
 #[derive(Debug, Clone, Serialize)]
 pub struct StaticPoint {
+    /// Airspeed U (m/s).
     pub speed_m_s: f64,
+    /// Tip vertical deflection w cos θ0 + v sin θ0 (m, positive up).
     pub tip_vertical_m: f64,
+    /// Tip flapwise deflection w (m).
     pub tip_flap_m: f64,
+    /// Tip chordwise deflection v (m).
     pub tip_chord_m: f64,
+    /// Tip twist φ (degrees, nose up).
     pub tip_twist_deg: f64,
+    /// Angle of attack of the root strip (degrees).
     pub root_alpha_deg: f64,
+    /// Angle of attack of the tip strip (degrees).
     pub tip_alpha_deg: f64,
+    /// Strips beyond their static stall angle.
     pub stalled_strips: usize,
     /// Why this equilibrium lies outside the beam theory's validity ([`validity`]), if it does:
     /// such a point is a result of the equations, not a prediction for the wing.
@@ -55,10 +65,14 @@ pub struct StaticPoint {
     pub x: Vec<f64>,
 }
 
+/// The static branch in U (spec §6.1): its points, its fold, where it leaves the theory.
 #[derive(Debug, Clone, Serialize)]
 pub struct StaticResult {
+    /// Root angle of attack θ0 (degrees).
     pub root_angle_deg: f64,
+    /// The points, in order of speed.
     pub points: Vec<StaticPoint>,
+    /// Speed where the static branch folds (m/s), if it does within the sweep (spec §3.1).
     pub fold_speed_m_s: Option<f64>,
     /// First speed of the branch whose equilibrium lies outside the beam theory's validity.
     pub outside_validity_from_m_s: Option<f64>,
@@ -96,16 +110,31 @@ pub fn validity_bounds(span: f64, deflection: f64, twist_deg: f64) -> Option<Str
     }
 }
 
+/// Why the static branch could not be followed to a speed.
 #[derive(Debug, thiserror::Error)]
 pub enum StaticError {
+    /// The model at a speed cannot be built.
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// The gravity equilibrium the branch starts from (U = 0).
     #[error("gravity equilibrium: {0}")]
     Gravity(#[from] modes::ModesError),
+    /// Newton did not converge at a speed.
     #[error("static equilibrium at U = {speed:.4} m/s: {source}")]
-    Newton { speed: f64, source: NewtonError },
+    Newton {
+        /// Airspeed U (m/s).
+        speed: f64,
+        /// Newton's failure, with its residual.
+        source: NewtonError,
+    },
+    /// The requested speed lies beyond the fold of the static branch.
     #[error("the static branch ends in a fold at U = {fold:.4} m/s, below the requested {speed:.4} m/s (limit of the second-order beam theory, spec §3.1)")]
-    Fold { speed: f64, fold: f64 },
+    Fold {
+        /// The requested speed (m/s).
+        speed: f64,
+        /// Speed of the fold (m/s).
+        fold: f64,
+    },
 }
 
 /// Newton on the static residual at the model's speed, from `x` (updated in place).
@@ -184,6 +213,7 @@ impl StaticTracker {
         })
     }
 
+    /// Structural coordinates X of the equilibrium at the current speed.
     pub fn state(&self) -> &[f64] {
         &self.x
     }

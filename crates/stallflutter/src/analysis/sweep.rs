@@ -14,26 +14,37 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+/// Which way a time-marching sweep goes (spec §6.5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Direction {
+    /// Increasing speed, each run from the previous end state.
     Up,
+    /// Decreasing speed, each run from the previous end state.
     Down,
+    /// Up, then down from the top.
     Both,
 }
 
+/// Settings of a time-marching sweep (spec §6.5).
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct SweepSettings {
+    /// Integration and classification of each run.
     pub march: MarchSettings,
+    /// The static equilibrium each sweep starts from.
     pub statics: StaticSettings,
     /// Ascending speeds (m/s).
     pub speeds: Vec<f64>,
+    /// Which way to go.
     pub direction: Direction,
 }
 
+/// The records of a sweep and its jump speeds (the hysteresis of spec §6.5).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SweepResult {
+    /// Records going up, in order of speed.
     pub up: Vec<MarchRecord>,
+    /// Records going down, in order of decreasing speed.
     pub down: Vec<MarchRecord>,
     /// First `lco` speed going up.
     pub jump_up_m_s: Option<f64>,
@@ -101,20 +112,33 @@ impl SweepResult {
     }
 }
 
+/// Why a sweep or a time history failed.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
+    /// The model at a speed cannot be built.
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// The static equilibrium a run starts from.
     #[error(transparent)]
     Static(#[from] StaticError),
+    /// One run failed.
     #[error(transparent)]
     March(#[from] MarchError),
+    /// The record log could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// The record log cannot be resumed (other settings, a damaged record).
     #[error("cannot resume from `{path}`: {reason}")]
-    Resume { path: String, reason: String },
+    Resume {
+        /// The log's path.
+        path: String,
+        /// Why.
+        reason: String,
+    },
+    /// The speeds are empty, not positive or not ascending.
     #[error("a sweep needs at least one speed, all positive and ascending")]
     Speeds,
+    /// A time history's duration (s) that is not positive and finite.
     #[error("the duration of a time history must be positive and finite, not {0} s")]
     Duration(f64),
 }
@@ -172,10 +196,15 @@ pub fn history(
 /// What a sweep reports as it goes.
 #[derive(Debug, Clone, Copy)]
 pub struct Progress {
+    /// The leg being swept.
     pub direction: Direction,
+    /// Airspeed of the current run (m/s).
     pub speed: f64,
+    /// Simulated time of the current run (s).
     pub time: f64,
+    /// Runs done.
     pub done: usize,
+    /// Runs in all.
     pub total: usize,
 }
 
@@ -441,18 +470,23 @@ pub fn run(
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Ablation {
+    /// Both nonlinearities (the case as given).
     Both,
+    /// Stall only: linear structure.
     StallOnly,
+    /// Structural nonlinearity only: stall off.
     StructuralOnly,
 }
 
 impl Ablation {
+    /// The three, in the order of spec §6.6.
     pub const ALL: [Ablation; 3] = [
         Ablation::Both,
         Ablation::StallOnly,
         Ablation::StructuralOnly,
     ];
 
+    /// What it keeps, for a person.
     pub fn name(self) -> &'static str {
         match self {
             Ablation::Both => "both nonlinearities",
@@ -461,6 +495,7 @@ impl Ablation {
         }
     }
 
+    /// The name in file and directory names.
     pub fn slug(self) -> &'static str {
         match self {
             Ablation::Both => "both",
@@ -481,10 +516,14 @@ impl Ablation {
     }
 }
 
+/// One configuration of the ablation and its sweep.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct AblationRow {
+    /// Which configuration.
     pub configuration: Ablation,
+    /// [`Ablation::name`].
     pub description: String,
+    /// Its sweep.
     pub result: SweepResult,
 }
 

@@ -11,6 +11,7 @@ use std::cell::RefCell;
 /// Integration and classification settings (spec §6.5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MarchSettings {
+    /// Relative tolerance of the Dormand–Prince integration.
     pub rtol: f64,
     /// Multiplies the per-block absolute scales (displacements, velocities, coefficients).
     pub atol_scale: f64,
@@ -141,26 +142,44 @@ impl MarchSettings {
     }
 }
 
+/// Why a run could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum MarchError {
+    /// The sampling window would hold more samples than `max_samples`.
     #[error(
         "the sampling window of {window_s} s at {dt} s per sample needs {samples} samples \
          ({mib:.0} MiB); the limit is {limit} samples ({limit_mib:.0} MiB): shorten the window"
     )]
     TooLong {
+        /// The sampling window (s).
         window_s: f64,
+        /// The sampling interval (s).
         dt: f64,
+        /// Samples it needs.
         samples: usize,
+        /// Memory it needs (MiB).
         mib: f64,
+        /// The limit `max_samples`.
         limit: usize,
+        /// Memory of the limit (MiB).
         limit_mib: f64,
     },
+    /// An initial state of the wrong length.
     #[error("the initial state has {got} entries, the model has {expected} states")]
-    StateLength { expected: usize, got: usize },
+    StateLength {
+        /// States of the model.
+        expected: usize,
+        /// Length given.
+        got: usize,
+    },
+    /// The integrator failed (step size underflow, work bound, non-finite state).
     #[error("time integration failed at t = {t:.4} s, U = {speed:.4} m/s: {source}")]
     Integration {
+        /// Time where it failed (s).
         t: f64,
+        /// Airspeed U (m/s).
         speed: f64,
+        /// The integrator's error.
         source: OdeError,
     },
 }
@@ -274,6 +293,7 @@ impl<'de> Deserialize<'de> for DivergenceReason {
 /// Time histories sampled at `sample_dt` over the sampling window.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Signals {
+    /// Sample times (s).
     pub t: Vec<f64>,
     /// Mid-span flapwise displacement w(l/2) (m).
     pub midspan: Vec<f64>,
@@ -317,11 +337,17 @@ pub fn signal_bytes(samples: usize) -> usize {
 pub struct Run {
     /// The wing's lowest natural frequency (Hz): sets how long a window must be to tell.
     pub lowest_frequency_hz: f64,
+    /// The state at the end of the run.
     pub y_end: Vec<f64>,
+    /// The sampled signals of the window.
     pub signals: Signals,
+    /// Why the run was stopped as diverged, if it was.
     pub divergence: Option<Divergence>,
+    /// Accepted integration steps.
     pub steps: u64,
+    /// Rejected integration steps.
     pub rejected: u64,
+    /// Right-hand-side evaluations.
     pub rhs_evals: u64,
     /// Span of the wing (m): the scale of the rest threshold.
     pub span_m: f64,
@@ -618,20 +644,29 @@ fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> 
 /// before its sampling window).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MarchRecord {
+    /// Airspeed U (m/s).
     pub speed_m_s: f64,
+    /// RMS about the mean of the mid-span flapwise displacement over the window (mm).
     #[serde(deserialize_with = "null_as_nan")]
     pub rms_midspan_mm: f64,
+    /// Mean mid-span flapwise displacement (mm).
     #[serde(deserialize_with = "null_as_nan")]
     pub mean_midspan_mm: f64,
+    /// RMS about the mean of the tip flapwise displacement (mm).
     #[serde(deserialize_with = "null_as_nan")]
     pub rms_tip_mm: f64,
+    /// Mean tip flapwise displacement (mm).
     #[serde(deserialize_with = "null_as_nan")]
     pub mean_tip_mm: f64,
+    /// RMS about the mean of the tip twist (degrees).
     #[serde(deserialize_with = "null_as_nan")]
     pub rms_tip_twist_deg: f64,
+    /// Mean tip twist (degrees).
     #[serde(deserialize_with = "null_as_nan")]
     pub mean_tip_twist_deg: f64,
+    /// Dominant frequency of the mid-span signal (Hz), where there is one.
     pub frequency_hz: Option<f64>,
+    /// Largest |α| over the strips and the window (degrees).
     #[serde(deserialize_with = "null_as_nan")]
     pub peak_alpha_deg: f64,
     /// RMS of the mid-span displacement over the last third of the sampling window divided by
@@ -639,7 +674,9 @@ pub struct MarchRecord {
     /// > 1 for one still growing.
     #[serde(default, deserialize_with = "null_as_nan")]
     pub amplitude_trend: f64,
+    /// The classification of the response.
     pub state: Response,
+    /// Why the run was stopped as diverged, if it was.
     pub divergence: Option<Divergence>,
     /// State at the end of the run, carried to the next speed (and used to resume); empty
     /// when it is not finite.

@@ -30,44 +30,74 @@ pub enum OutputError {
     /// Creating, writing, syncing or renaming a file failed.
     #[error("I/O error on {}: {source}", path.display())]
     Io {
+        /// The file or directory.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
     /// A value could not be serialised to, or a record parsed from, JSON.
     #[error("JSON error on {}: {source}", path.display())]
     Json {
+        /// The file or directory.
         path: PathBuf,
+        /// The JSON error.
         #[source]
         source: serde_json::Error,
     },
     /// A CSV table was malformed (row length differs from the header) or could not be encoded.
     #[error("CSV error on {}: {reason}", path.display())]
-    Csv { path: PathBuf, reason: String },
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
     /// A record log holds a complete line that is not a valid record (hand edit or foreign
     /// file); refusing is safer than silently dropping results.
     #[error("corrupt record log {} at line {line}: {reason}", path.display())]
     CorruptLog {
+        /// The file or directory.
         path: PathBuf,
+        /// The line number in the log.
         line: usize,
+        /// Why.
         reason: String,
     },
     /// The figure cannot be drawn as specified (empty axis range, non-positive log range, …).
     #[error("invalid figure for {}: {reason}", path.display())]
-    InvalidFigure { path: PathBuf, reason: String },
+    InvalidFigure {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
     /// The plotting backend failed.
     #[error("plotting failed for {}: {reason}", path.display())]
-    Plot { path: PathBuf, reason: String },
+    Plot {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
     /// Another live process holds the directory's lock (two runs into one directory would mix
     /// their results).
     #[error(
         "{} is in use by another run ({holder}); wait for it to finish or choose another directory",
         path.display()
     )]
-    Locked { path: PathBuf, holder: String },
+    Locked {
+        /// The directory.
+        path: PathBuf,
+        /// The holder as its lock file names it (process id, command).
+        holder: String,
+    },
     /// The path has no file name (e.g. `/` or `..`).
     #[error("not a file path: {}", path.display())]
-    NotAFile { path: PathBuf },
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+    },
 }
 
 impl OutputError {

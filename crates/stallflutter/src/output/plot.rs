@@ -58,15 +58,19 @@ const MARKER_PX: i32 = 5;
 /// A 2-D line/point figure.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Figure {
+    /// Title above the plot.
     pub title: String,
     /// Axis labels should carry units, e.g. `"U (m/s)"`.
     pub x_label: String,
+    /// The y axis' label.
     pub y_label: String,
+    /// The curves, drawn in order.
     pub series: Vec<Series>,
     /// Vertical reference lines with a label, e.g. the linear flutter speed.
     pub vlines: Vec<(f64, String)>,
     /// Fixed axis ranges; `None` fits the data with a 5 % margin.
     pub x_range: Option<(f64, f64)>,
+    /// Fixed y range; `None` fits the data.
     pub y_range: Option<(f64, f64)>,
     /// Logarithmic y axis; non-positive y values are then gaps.
     pub log_y: bool,
@@ -79,7 +83,9 @@ pub struct Series {
     pub label: String,
     /// `(x, y)` points; a non-finite coordinate splits a line into separate pieces (a gap).
     pub points: Vec<(f64, f64)>,
+    /// How it is drawn.
     pub style: Style,
+    /// Its colour.
     pub color: Color,
 }
 
@@ -87,17 +93,26 @@ pub struct Series {
 /// `Dashed` for unstable branches; markers for time-marching results.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Style {
+    /// A solid line.
     Line,
+    /// A dashed line.
     Dashed,
+    /// Markers only.
     Markers(Marker),
+    /// A solid line with markers.
     LineMarkers(Marker),
 }
 
+/// The shape of a point marker.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Marker {
+    /// ○
     Circle,
+    /// △
     Triangle,
+    /// □
     Square,
+    /// ×
     Cross,
 }
 
@@ -110,6 +125,7 @@ pub enum Color {
     /// [`PALETTE`] entry `i % 8`: give a stable and an unstable branch of one solution the same
     /// colour.
     Index(usize),
+    /// An explicit colour (red, green, blue).
     Rgb(u8, u8, u8),
 }
 
@@ -125,6 +141,7 @@ impl Color {
 }
 
 impl Series {
+    /// A series drawn in `style`, coloured by its position ([`Color::Auto`]).
     pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, style: Style) -> Self {
         Series {
             label: label.into(),
@@ -154,6 +171,7 @@ impl Series {
         Self::new(label, points, Style::LineMarkers(marker))
     }
 
+    /// The same series in `color`.
     pub fn with_color(mut self, color: Color) -> Self {
         self.color = color;
         self
@@ -166,6 +184,7 @@ impl Series {
 }
 
 impl Figure {
+    /// A figure with a title and axis labels, no series yet.
     pub fn new(
         title: impl Into<String>,
         x_label: impl Into<String>,
@@ -179,11 +198,13 @@ impl Figure {
         }
     }
 
+    /// The figure with one more series.
     pub fn with_series(mut self, series: Series) -> Self {
         self.series.push(series);
         self
     }
 
+    /// The figure with a labelled vertical line at `x`.
     pub fn with_vline(mut self, x: f64, label: impl Into<String>) -> Self {
         self.vlines.push((x, label.into()));
         self

@@ -28,14 +28,18 @@ use faer::{Mat, MatMut, MatRef, Par, Side};
 /// 145 rad over the span, 9 rad per half panel: a 20-point rule integrates it to round-off
 /// (see the quadrature-convergence test).
 pub const DEFAULT_PANELS: usize = 8;
+/// Gauss–Legendre points per panel of the default quadrature (see [`DEFAULT_PANELS`]).
 pub const DEFAULT_ORDER: usize = 20;
 
 /// Which deformation dominates a mode, by linear strain energy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ModeKind {
+    /// Flapwise bending (w).
     Flap,
+    /// Chordwise bending (v).
     Chord,
+    /// Torsion (φ).
     Torsion,
 }
 
@@ -43,26 +47,41 @@ pub enum ModeKind {
 /// leading edge), w along ê_w (flapwise), φ nose-up twist in radians (spec §1).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct Deflection {
+    /// Chordwise displacement v (m).
     pub v: f64,
+    /// Flapwise displacement w (m).
     pub w: f64,
+    /// Twist φ (rad, nose up).
     pub phi: f64,
 }
 
 /// A structure that cannot be assembled: which input, what value, why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StructureError {
+    /// An input out of its range.
     #[error("structure input `{key}` = {value}: {reason}")]
     Invalid {
+        /// The input (a case key).
         key: String,
+        /// Its value.
         value: String,
+        /// Why it is refused.
         reason: String,
     },
+    /// M is not positive definite: inconsistent inertias or offsets.
     #[error(
         "the mass matrix is not positive definite ({reason}); check the inertias and c.g. offsets"
     )]
-    MassNotPositiveDefinite { reason: String },
+    MassNotPositiveDefinite {
+        /// The factorisation's message.
+        reason: String,
+    },
+    /// The eigen solve of the undeformed structure failed.
     #[error("eigen decomposition of the undeformed structure failed: {reason}")]
-    Eigen { reason: String },
+    Eigen {
+        /// The solver's message.
+        reason: String,
+    },
 }
 
 /// The Galerkin-discretised Hodges–Dowell beam with tip body (spec §3.3):
@@ -71,12 +90,15 @@ pub enum StructureError {
 pub struct Structure {
     /// Number of chordwise (V), flapwise (W) and torsion (Φ) coordinates.
     pub nv: usize,
+    /// Number of flapwise coordinates N_w.
     pub nw: usize,
+    /// Number of torsion coordinates N_φ.
     pub nphi: usize,
     /// Span l (m).
     pub span: f64,
     /// Root angle θ0 (rad).
     pub root_angle: f64,
+    /// Which nonlinear terms f_nl keeps (spec §3.1).
     pub nonlinearity: Nonlinearity,
     /// M from T_w + T_t (spec §3.1, §3.3).
     pub mass: Mat<f64>,
