@@ -1,10 +1,10 @@
 //! Generic nonlinear solvers that know nothing about wings: damped Newton–Raphson
-//! ([`newton`]), pseudo-arclength continuation with fold detection ([`continuation`]),
+//! ([`newton`](mod@newton)), pseudo-arclength continuation with fold detection ([`continuation`]),
 //! multi-harmonic balance by alternating frequency–time evaluation with a Hopf start
-//! ([`hb`], [`hopf`]), Floquet stability of periodic orbits ([`floquet`]), a compass search
+//! ([`hb`], [`hopf`]), Floquet stability of periodic orbits ([`floquet`](mod@floquet)), a compass search
 //! for derivative-free minimisation in a box ([`pattern`]), and two-parameter continuation
 //! ([`two_param`]) of Hopf and static-fold curves of a vector field with the first Lyapunov
-//! coefficient ([`hopf_curve`]) and of the fold curve of any branch, e.g. an HB branch's fold
+//! coefficient ([`hopf_curve`](mod@hopf_curve)) and of the fold curve of any branch, e.g. an HB branch's fold
 //! of cycles, with cusps ([`cycle_fold`]).
 //! Everything works on dense `faer` matrices.
 //!

@@ -1,5 +1,5 @@
 //! Two-parameter continuation of codimension-one bifurcation curves: the engine shared by
-//! the Hopf and static-fold curves of a vector field ([`crate::hopf_curve`]) and the fold
+//! the Hopf and static-fold curves of a vector field ([`crate::hopf_curve`](mod@crate::hopf_curve)) and the fold
 //! curve of a harmonic-balance branch ([`crate::cycle_fold`]).
 //!
 //! Every curve is the solution set of an augmented square system G(u, p₂; p₁) = 0 whose last

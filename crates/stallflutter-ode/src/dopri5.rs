@@ -78,12 +78,12 @@ impl Tolerances {
 pub struct Settings {
     /// Error tolerances of the step control.
     pub tol: Tolerances,
-    /// First trial step [s]; `None` estimates it from f (HNW I, §II.4 "starting step size").
+    /// First trial step (s); `None` estimates it from f (HNW I, §II.4 "starting step size").
     /// Pass [`Dopri5::last_step_size`] of a previous call to warm-start.
     pub h_init: Option<f64>,
-    /// Largest step [s] (may be `f64::INFINITY`).
+    /// Largest step (s) (may be `f64::INFINITY`).
     pub h_max: f64,
-    /// Smallest step [s] the controller may ask for before giving up with `StepTooSmall`
+    /// Smallest step (s) the controller may ask for before giving up with `StepTooSmall`
     /// (the final step, shortened to hit `t_end`, is exempt).
     pub h_min: f64,
     /// Cap on attempted (accepted + rejected) steps per call.
@@ -125,18 +125,18 @@ pub struct Stats {
     pub rejected: u64,
     /// Evaluations of the right-hand side.
     pub rhs_evals: u64,
-    /// Time reached [s]: `t_end`, or the step at which the observer stopped.
+    /// Time reached (s): `t_end`, or the step at which the observer stopped.
     pub t_end: f64,
-    /// Proposed size of the next step [s] (warm start for the next call).
+    /// Proposed size of the next step (s) (warm start for the next call).
     pub h_last: f64,
 }
 
 /// An accepted step, shown to the observer. `y` is the state at `t` (writable); the dense
 /// output covers [t_prev, t] and is unaffected by writes to `y`.
 pub struct Step<'a> {
-    /// Start of the step [s].
+    /// Start of the step (s).
     pub t_prev: f64,
-    /// End of the step [s].
+    /// End of the step (s).
     pub t: f64,
     /// State at `t` (the observer may change it and return [`Control::StateChanged`]).
     pub y: &'a mut [f64],
@@ -192,7 +192,7 @@ impl Step<'_> {
         )
     }
 
-    /// Step size t − t_prev [s].
+    /// Step size t − t_prev (s).
     pub fn h(&self) -> f64 {
         self.h
     }
@@ -283,7 +283,7 @@ impl Dopri5 {
         self.dim
     }
 
-    /// Proposed next step of the last accepted step [s] (0 before any step): pass it as
+    /// Proposed next step of the last accepted step (s) (0 before any step): pass it as
     /// `Settings::h_init` to warm-start the next call.
     pub fn last_step_size(&self) -> f64 {
         self.h_last

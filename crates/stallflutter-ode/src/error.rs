@@ -1,4 +1,4 @@
-/// Failures of an integration. Every run-time failure says at which time `t` [s] it happened;
+/// Failures of an integration. Every run-time failure says at which time `t` (s) it happened;
 /// the caller adds its own context (e.g. the airspeed of a sweep point).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum OdeError {
@@ -6,21 +6,21 @@ pub enum OdeError {
     /// the solution is (near-)singular or much stiffer than an explicit method can follow.
     #[error("step size {h:.3e} s too small at t = {t} s (singularity, blow-up or stiffness)")]
     StepTooSmall {
-        /// Time reached [s].
+        /// Time reached (s).
         t: f64,
-        /// The step the controller asked for [s].
+        /// The step the controller asked for (s).
         h: f64,
     },
     /// The state or its derivative became NaN/±∞ and no smaller step avoided it.
     #[error("non-finite state or derivative at t = {t} s")]
     NonFinite {
-        /// Time reached [s].
+        /// Time reached (s).
         t: f64,
     },
     /// `max_steps` attempted steps (accepted plus rejected) did not reach the end time.
     #[error("step limit of {steps} steps reached at t = {t} s before the end time")]
     MaxSteps {
-        /// Time reached [s].
+        /// Time reached (s).
         t: f64,
         /// Steps attempted.
         steps: u64,

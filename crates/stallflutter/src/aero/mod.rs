@@ -82,11 +82,11 @@ pub struct AeroParams {
     pub symmetric: bool,
     /// Stall-onset delay Δτ (semichords, spec §4.7).
     pub onset_delay: f64,
-    /// a = a[0] + a[1] ΔC_L².
+    /// a = `a[0]` + `a[1]` ΔC_L².
     pub a: [f64; 2],
-    /// √r = sqrt_r[0] + sqrt_r[1] ΔC_L².
+    /// √r = `sqrt_r[0]` + `sqrt_r[1]` ΔC_L².
     pub sqrt_r: [f64; 2],
-    /// e = e[0] + e[1] ΔC_L².
+    /// e = `e[0]` + `e[1]` ΔC_L².
     pub e: [f64; 2],
     /// Multiplies τ_r in the C_z2 equations only (spec §4.4).
     pub filter_time_scale: f64,
@@ -155,7 +155,7 @@ impl RePolys {
     }
 
     /// Coefficients of r e = c1 + c3 u² + c5 u⁴ + c7 u⁶ in u = ΔC_L (spec §4.5) for
-    /// √r = sqrt_r[0] + sqrt_r[1] u², e = e[0] + e[1] u², and of its mean over [0, u],
+    /// √r = `sqrt_r[0]` + `sqrt_r[1]` u², e = `e[0]` + `e[1]` u², and of its mean over [0, u],
     /// c1 + c3 u²/3 + c5 u⁴/5 + c7 u⁶/7 (divided once here, not per call).
     pub fn new(sqrt_r: [f64; 2], e: [f64; 2]) -> RePolys {
         let [r0, r2] = sqrt_r;

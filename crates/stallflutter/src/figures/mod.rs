@@ -1,7 +1,7 @@
 //! What each command writes for a person: tables, CSV files and plots (spec §7). The
 //! analyses return typed results; this module turns them into files, so the CLI stays thin.
 //! One submodule per analysis; CSV rows are `Serialize` records (the header is their field
-//! names, [`output::write_records`]).
+//! names, [`crate::output::write_records`]).
 
 mod flutter;
 mod hb;

@@ -517,7 +517,8 @@ fn structural_key(case: &Case) -> String {
     c.to_toml()
 }
 
-/// Cache of stall-off measurements keyed by [`structural_key`].
+/// Cache of stall-off measurements keyed by the stall-off configuration (stall data
+/// normalised, so candidates that differ only in stall data share an entry).
 pub type StructuralCache = Mutex<HashMap<String, BranchMeasures>>;
 
 /// Fast measurement of the three configurations of spec §6.6 for `case`.

@@ -14,7 +14,7 @@
 //! (spec §6.5, §6.6), and the sensitivities d(measure)/d(parameter) are central differences
 //! at the optimum. Everything is deterministic: no random numbers, ties broken by order.
 //!
-//! The parts: [`measure`] (branch and time-march measures of a candidate), [`objective`]
+//! The parts: [`measure`](mod@measure) (branch and time-march measures of a candidate), [`objective`](mod@objective)
 //! (targets from [`crate::reference::paper`], residuals, physical rule), [`confirm`] (the
 //! time-marching confirmation), [`report`] (result and verdicts); the compass search is the
 //! generic [`crate::nl::pattern`]. Their items are re-exported here.
