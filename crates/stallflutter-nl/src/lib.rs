@@ -1,13 +1,12 @@
 //! Generic nonlinear solvers that know nothing about wings: damped Newton–Raphson
-//! ([`newton`]), pseudo-arclength continuation with fold detection ([`continuation`]),
+//! ([`newton`](mod@newton)), pseudo-arclength continuation with fold detection ([`continuation`]),
 //! multi-harmonic balance by alternating frequency–time evaluation with a Hopf start
-//! ([`hb`], [`hopf`]), Floquet stability of periodic orbits ([`floquet`]) and a compass search
-//! for derivative-free minimisation in a box ([`pattern`]); the eigenvalues of a large
-//! structured matrix nearest a shift by shift-invert Arnoldi ([`arnoldi`]).
-//! ([`hb`], [`hopf`]) and Floquet stability of periodic orbits ([`floquet`]); two-parameter
-//! continuation ([`two_param`]) of Hopf and static-fold curves of a vector field with the
-//! first Lyapunov coefficient ([`hopf_curve`]) and of the fold curve of any branch, e.g. an
-//! HB branch's fold of cycles, with cusps ([`cycle_fold`]).
+//! ([`hb`], [`hopf`]), Floquet stability of periodic orbits ([`floquet`](mod@floquet)), a compass search
+//! for derivative-free minimisation in a box ([`pattern`]), and two-parameter continuation
+//! ([`two_param`]) of Hopf and static-fold curves of a vector field with the first Lyapunov
+//! coefficient ([`hopf_curve`](mod@hopf_curve)) and of the fold curve of any branch, e.g. an HB branch's fold
+//! of cycles, with cusps ([`cycle_fold`]); the eigenvalues of a large structured matrix nearest
+//! a shift by shift-invert Arnoldi ([`arnoldi`]).
 //! Everything works on dense `faer` matrices.
 //!
 //! The smallest use, a root of x² − 2 by damped Newton with its report:
@@ -41,6 +40,8 @@
 //!
 //! A plain residual R(x, p) (the paper's classical HB, spec §6.3(a)) implements
 //! [`Problem`] directly and uses the same [`continue_branch`].
+
+#![warn(missing_docs)]
 
 pub mod arnoldi;
 pub mod continuation;

@@ -68,7 +68,9 @@ pub struct AeroParams {
     pub e_alpha: f64,
     /// Arm of the stall lift deficit C_L2 about the EA (spec §4.4, §4.6): e_q or 0.
     pub e_s: f64,
+    /// Linear ONERA coefficients of the lift (spec §4.2).
     pub lift: OneraLinear,
+    /// Linear ONERA coefficients of the moment (spec §4.3).
     pub moment: OneraLinear,
     /// aero.stall.model == onera.
     pub stall_on: bool,
@@ -82,11 +84,11 @@ pub struct AeroParams {
     pub symmetric: bool,
     /// Stall-onset delay Δτ (semichords, spec §4.7).
     pub onset_delay: f64,
-    /// a = a[0] + a[1] ΔC_L².
+    /// a = `a[0]` + `a[1]` ΔC_L².
     pub a: [f64; 2],
-    /// √r = sqrt_r[0] + sqrt_r[1] ΔC_L².
+    /// √r = `sqrt_r[0]` + `sqrt_r[1]` ΔC_L².
     pub sqrt_r: [f64; 2],
-    /// e = e[0] + e[1] ΔC_L².
+    /// e = `e[0]` + `e[1]` ΔC_L².
     pub e: [f64; 2],
     /// Multiplies τ_r in the C_z2 equations only (spec §4.4).
     pub filter_time_scale: f64,
@@ -112,11 +114,17 @@ pub struct AeroParams {
 /// The stall-filter coefficients a, r, e at one ΔC_L and their ΔC_L-derivatives (spec §4.3).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FilterCoeffs {
+    /// Damping coefficient a.
     pub a: f64,
+    /// Stiffness coefficient r.
     pub r: f64,
+    /// Forcing coefficient e.
     pub e: f64,
+    /// da/dΔC_L.
     pub da: f64,
+    /// dr/dΔC_L.
     pub dr: f64,
+    /// de/dΔC_L.
     pub de: f64,
 }
 
@@ -188,7 +196,7 @@ impl RePolys {
     }
 
     /// Coefficients of r e = c1 + c3 u² + c5 u⁴ + c7 u⁶ in u = ΔC_L (spec §4.5) for
-    /// √r = sqrt_r[0] + sqrt_r[1] u², e = e[0] + e[1] u², and of its mean over [0, u],
+    /// √r = `sqrt_r[0]` + `sqrt_r[1]` u², e = `e[0]` + `e[1]` u², and of its mean over [0, u],
     /// c1 + c3 u²/3 + c5 u⁴/5 + c7 u⁶/7 (divided once here, not per call).
     pub fn new(sqrt_r: [f64; 2], e: [f64; 2]) -> RePolys {
         let [r0, r2] = sqrt_r;
@@ -224,9 +232,13 @@ impl RePolys {
 /// [`StripCoeffs`] of one strip (`L` = f64) or of a pair ([`F2`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LaneCoeffs<L> {
+    /// Attached lift coefficient C_Lγ.
     pub cl_gamma: L,
+    /// Attached moment coefficient C_Mγ.
     pub cm_gamma: L,
+    /// Stall lift coefficient C_L2.
     pub cl2: L,
+    /// Stall moment coefficient C_M2.
     pub cm2: L,
 }
 

@@ -15,7 +15,8 @@
 //! `aero.stall.onset_delay_semichords > 0` is refused ([`AftError::OnsetDelay`]) rather than
 //! silently solved without it.
 //!
-//! **Scaling.** The unknowns mix modal displacements (~1e-2 m), velocities (~1 m/s) and
+//! **Scaling.** The unknowns mix modal displacements (a fraction of the span: ~1e-2 m on the
+//! Tang–Dowell wing), velocities (~1 m/s there) and
 //! aerodynamic coefficients (~0.1–1). [`WingHb`] presents the model in the explicit form
 //! ẏ = A⁻¹f(y) (A⁻¹ touches only the n structural acceleration rows) with row i weighted by
 //! 1/(ω_ref sᵢ), sᵢ the typical oscillation amplitude of state i: each harmonic-balance
@@ -32,6 +33,7 @@ use num_complex::Complex64;
 
 use crate::analysis::flutter::{self, FlutterError, FlutterSettings};
 use crate::analysis::lco::{self, FoldPoint, Formulation, Hopf, LcoBranch, LcoPoint};
+use crate::analysis::modes;
 use crate::analysis::statics::{self, StaticError};
 use crate::case::Case;
 use crate::model::Wing;
@@ -93,6 +95,7 @@ impl WingHb {
         })
     }
 
+    /// The wing at the balance's current speed.
     pub fn model(&self) -> &Model {
         &self.model
     }
@@ -100,6 +103,7 @@ impl WingHb {
     pub fn state_scale(&self) -> &[f64] {
         &self.scale
     }
+    /// ω_ref (rad/s), the frequency of the row weights 1/(ω_ref sᵢ).
     pub fn omega_ref(&self) -> f64 {
         self.omega_ref
     }
@@ -184,6 +188,7 @@ pub struct AftSettings {
     /// is ignored (the points are collected as they come). The metric's unit is one scale of
     /// every unknown and `scale_p` m/s.
     pub continuation: ContinuationSettings,
+    /// Monodromy integration and stability margin of the Floquet labels (spec §6.4).
     pub floquet: FloquetSettings,
     /// Speeds (m/s) between which the branch is followed; it must contain the Hopf point.
     pub speed_range: (f64, f64),
@@ -196,8 +201,10 @@ pub struct AftSettings {
     pub flutter_step: Option<f64>,
     /// Mid-span RMS (mm) of the first cycle, next to the Hopf point.
     pub start_amplitude_mm: f64,
-    /// Mid-span RMS (mm) of a typical cycle: sets the unknowns' scales.
-    pub reference_amplitude_mm: f64,
+    /// Mid-span RMS (mm) of a typical cycle: sets the unknowns' scales. `None`: the wing's
+    /// typical LCO displacement, [`lco::DISPLACEMENT_SCALE_SPAN`] of the span (10 mm on the
+    /// Tang–Dowell wing).
+    pub reference_amplitude_mm: Option<f64>,
     /// The branch stops (reported in `stop`) once the peak tip twist of a cycle exceeds this
     /// (degrees): the divergence bound of time marching (spec §6.5).
     pub max_tip_twist_deg: f64,
@@ -247,7 +254,7 @@ impl Default for AftSettings {
             flutter: FlutterSettings::default(),
             flutter_step: None,
             start_amplitude_mm: 0.05,
-            reference_amplitude_mm: 10.0,
+            reference_amplitude_mm: None,
             max_tip_twist_deg: 60.0,
             floquet_labels: true,
             control: crate::control::Control::none(),
@@ -255,59 +262,110 @@ impl Default for AftSettings {
     }
 }
 
+/// Why the AFT balance, its Hopf start or its branch failed; each says at which speed.
 #[derive(Debug, thiserror::Error)]
 pub enum AftError {
+    /// A setting out of its range (the text says which).
     #[error("invalid AFT settings: {0}")]
     Settings(String),
+    /// The case has a stall-onset delay (semichords), which the AFT balance cannot represent.
     #[error("the AFT harmonic balance has no stall-onset delay (spec §4.7), but the case sets aero.stall.onset_delay_semichords = {0}; set it to 0 to compare with AFT")]
     OnsetDelay(f64),
+    /// The model at a speed cannot be built.
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// The flutter sweep that finds the Hopf point.
     #[error(transparent)]
     Flutter(#[from] FlutterError),
+    /// The static state at the Hopf point.
     #[error(transparent)]
     Static(#[from] StaticError),
+    /// The generic balance could not be set up.
     #[error(transparent)]
     Hb(#[from] HbError),
+    /// No flutter point in the speeds searched.
     #[error("no flutter (Hopf) point between {from:.3} and {to:.3} m/s: no LCO branch to follow (widen the speed range to search further)")]
-    NoHopf { from: f64, to: f64 },
+    NoHopf {
+        /// Lowest speed searched (m/s).
+        from: f64,
+        /// Highest speed searched (m/s).
+        to: f64,
+    },
+    /// The case is linear: its Hopf point starts neutral cycles, not an LCO.
     #[error(transparent)]
     Linear(#[from] lco::LinearSystem),
+    /// The Hopf point lies outside the branch's speed range.
     #[error(
         "the Hopf point U = {speed:.4} m/s lies outside the speed range [{lo:.4}, {hi:.4}] m/s"
     )]
-    HopfOutside { speed: f64, lo: f64, hi: f64 },
-    /// Stopped through its [`crate::control::Control`] (issue 12).
+    HopfOutside {
+        /// Hopf speed (m/s).
+        speed: f64,
+        /// Lower end of the range (m/s).
+        lo: f64,
+        /// Upper end of the range (m/s).
+        hi: f64,
+    },
+    /// Stopped through its [`crate::control::Control`].
     #[error("{0}")]
     Cancelled(#[from] crate::control::Cancelled),
+    /// The secant refinement of the Hopf speed did not converge.
     #[error("Hopf refinement near U = {speed:.6} m/s did not converge: Re λ = {growth:.3e} 1/s after {iterations} secant steps")]
     HopfRefinement {
+        /// Last speed (m/s).
         speed: f64,
+        /// Growth rate Re λ there (1/s).
         growth: f64,
+        /// Secant steps made.
         iterations: usize,
     },
+    /// The first cycle off the Hopf point could not be built.
     #[error("Hopf start at U = {speed:.6} m/s: {source}")]
-    HopfStart { speed: f64, source: HopfError },
+    HopfStart {
+        /// Hopf speed (m/s).
+        speed: f64,
+        /// Why.
+        source: HopfError,
+    },
+    /// The continuation failed before its first point.
     #[error("LCO continuation from the Hopf point U = {speed:.6} m/s failed: {source}")]
     Continuation {
+        /// Hopf speed (m/s).
         speed: f64,
+        /// Why.
         source: ContinuationError,
     },
+    /// The Floquet multipliers of a cycle could not be computed.
     #[error("Floquet analysis of the cycle at U = {speed:.4} m/s (mid-span RMS {amplitude_mm:.3} mm): {source}")]
     Floquet {
+        /// Airspeed U (m/s).
         speed: f64,
+        /// Mid-span RMS of the cycle (mm).
         amplitude_mm: f64,
+        /// Why.
         source: FloquetError,
     },
+    /// Newton on one cycle ([`aft_point`]) did not converge.
     #[error("AFT Newton at U = {speed:.4} m/s from a guess of mid-span RMS {amplitude_mm:.3} mm failed (residual ‖R‖∞ = {residual:.3e}): {source}")]
     Newton {
+        /// Airspeed U (m/s).
         speed: f64,
+        /// Mid-span RMS of the guess (mm).
         amplitude_mm: f64,
+        /// ‖R‖∞ where it stopped (row-scaled).
         residual: f64,
+        /// Why.
         source: NewtonError,
     },
+    /// Newton converged onto the static equilibrium: no cycle near the guess.
     #[error("AFT Newton at U = {speed:.4} m/s from a guess of mid-span RMS {amplitude_mm:.3} mm fell onto the static equilibrium (no LCO near the guess)")]
-    Equilibrium { speed: f64, amplitude_mm: f64 },
+    Equilibrium {
+        /// Airspeed U (m/s).
+        speed: f64,
+        /// Mid-span RMS of the guess (mm).
+        amplitude_mm: f64,
+    },
+    /// An unusable guess (the text says why).
     #[error("AFT guess: {0}")]
     Guess(String),
 }
@@ -317,11 +375,21 @@ pub enum AftError {
 pub enum AftGuess<'a> {
     /// HB unknowns [a₀, a₁, b₁, …, a_H′, b_H′, ω] of `harmonics` = H′ harmonics (e.g. a branch
     /// point); padded with zeros or truncated to the H asked for.
-    Coefficients { harmonics: usize, x: &'a [f64] },
+    Coefficients {
+        /// H′, the harmonics of `x`.
+        harmonics: usize,
+        /// The coefficients and ω.
+        x: &'a [f64],
+    },
     /// A state on (or near) the cycle, e.g. the end of a time-marching run, and the cycle's
     /// frequency (approximate: Newton corrects it): one period is integrated from it (RK4,
     /// no onset gates) and projected on the harmonics.
-    State { y: &'a [f64], frequency_hz: f64 },
+    State {
+        /// The state y (length of the model's state).
+        y: &'a [f64],
+        /// The cycle's frequency (Hz).
+        frequency_hz: f64,
+    },
 }
 
 /// Functionals on the state used for the outputs (spec §6.5).
@@ -380,8 +448,9 @@ fn hb_settings(
 fn scales_from_amplitudes(model: &Model, amp: &[f64]) -> Vec<f64> {
     let n = model.n_coords();
     let dim = model.dim();
-    // Fallbacks for a block that does not move at all: the magnitudes of time marching.
-    let typical = [1e-2, 1.0, 0.1];
+    // Fallbacks for a block that does not move at all: the magnitudes of time marching (the
+    // displacement from the span, velocities 1 m/s, aerodynamic states 0.1).
+    let typical = [lco::displacement_scale(model.case().wing.span), 1.0, 0.1];
     let blocks = [(0, n), (n, 2 * n), (2 * n, dim)];
     let mut s = vec![0.0; dim];
     for (b, &(lo, hi)) in blocks.iter().enumerate() {
@@ -523,11 +592,16 @@ fn validate(case: &Case, settings: &AftSettings) -> Result<(), AftError> {
     if let Some(step) = settings.flutter_step.filter(|&s| !(s > 0.0 && s < hi)) {
         return bad(format!("flutter step {step} m/s must be in (0, {hi})"));
     }
+    let reference = settings
+        .reference_amplitude_mm
+        .map(|v| ("reference_amplitude_mm", v));
     for (name, v) in [
         ("start_amplitude_mm", settings.start_amplitude_mm),
-        ("reference_amplitude_mm", settings.reference_amplitude_mm),
         ("max_tip_twist_deg", settings.max_tip_twist_deg),
-    ] {
+    ]
+    .into_iter()
+    .chain(reference)
+    {
         if !(v > 0.0 && v.is_finite()) {
             return bad(format!("{name} = {v} must be positive"));
         }
@@ -568,17 +642,23 @@ fn summarize(
     let rms_mid = layout.rms_about_mean(x, &probes.midspan);
     let rms_twist = layout.rms_about_mean(x, &probes.tip_twist);
     let mut peak_alpha = f64::NAN;
-    if model.set_speed(speed).is_ok() {
-        let n = model.n_coords();
-        let mut y = vec![0.0; layout.n];
+    let n = model.n_coords();
+    let mut y = vec![0.0; layout.n];
+    // The tip of each sample, for the validity (it needs no speed).
+    let mut tips = Vec::with_capacity(samples);
+    let at_speed = model.set_speed(speed).is_ok();
+    if at_speed {
         peak_alpha = 0.0;
-        for j in 0..samples {
-            layout.state_at(x, 2.0 * PI * j as f64 / samples as f64, &mut y);
+    }
+    for j in 0..samples {
+        layout.state_at(x, 2.0 * PI * j as f64 / samples as f64, &mut y);
+        if at_speed {
             for i in 0..model.strips().len() {
                 let a = model.kinematics(i, &y[..n], &y[n..2 * n]).alpha.abs();
                 peak_alpha = f64::max(peak_alpha, a);
             }
         }
+        tips.push(modes::tip_deflection(model.structure(), &y[..n]));
     }
     LcoPoint {
         speed_m_s: speed,
@@ -590,6 +670,7 @@ fn summarize(
         rms_tip_twist_deg: rms_twist.to_degrees(),
         peak_alpha_deg: peak_alpha.to_degrees(),
         unlabelled: None,
+        outside_validity: lco::cycle_validity(model.case().wing.span, tips),
     }
 }
 
@@ -602,6 +683,7 @@ fn peak_tip_twist(layout: HbLayout, probes: &Probes, x: &[f64], samples: usize) 
 /// An AFT branch with the HB unknowns of its points (for restarts and comparisons).
 #[derive(Debug, Clone)]
 pub struct AftBranch {
+    /// The branch record (as every formulation writes it).
     pub lco: LcoBranch,
     /// HB unknowns [a₀, a₁, b₁, …, a_H, b_H, ω] of `lco.branch[i]`.
     pub orbits: Vec<Vec<f64>>,
@@ -612,6 +694,7 @@ pub struct AftBranch {
 }
 
 impl AftBranch {
+    /// The layout of `orbits`.
     pub fn layout(&self) -> HbLayout {
         HbLayout {
             n: self.n_states,
@@ -697,7 +780,10 @@ pub fn aft_branch_full(wing: &Arc<Wing>, settings: &AftSettings) -> Result<AftBr
                 .into(),
         ));
     }
-    let kappa = 2f64.sqrt() * settings.reference_amplitude_mm * 1e-3 / c_phi.norm();
+    let reference_mm = settings
+        .reference_amplitude_mm
+        .unwrap_or_else(|| lco::displacement_scale(wing.case().wing.span) * 1e3);
+    let kappa = 2f64.sqrt() * reference_mm * 1e-3 / c_phi.norm();
     let amp: Vec<f64> = hopf.phi.iter().map(|p| kappa * p.norm()).collect();
     let state_scale = scales_from_amplitudes(&hopf.model, &amp);
 

@@ -3,6 +3,8 @@
 //! and what every formulation shares: the speeds of the Hopf search, the linearity test, the
 //! typed reason why a branch stopped.
 
+use crate::analysis::modes::TipDeflection;
+use crate::analysis::statics;
 use crate::case::{Case, Nonlinearity, StallModel};
 use crate::nl::continuation::{
     continue_branch, ContinuationError, ContinuationSettings, Event, Problem, Start, StopReason,
@@ -14,25 +16,33 @@ use std::ops::ControlFlow;
 /// The Hopf point: the linear flutter point of spec §6.2, where the LCO branch starts.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Hopf {
+    /// Airspeed U (m/s).
     pub speed_m_s: f64,
+    /// Frequency (Hz).
     pub frequency_hz: f64,
 }
 
 /// A fold (saddle-node of cycles): the speed turns back along the branch.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct FoldPoint {
+    /// Airspeed U (m/s).
     pub speed_m_s: f64,
+    /// RMS of the mid-span flapwise displacement over the cycle (mm), the paper's LCO amplitude.
     pub rms_midspan_mm: f64,
+    /// Frequency (Hz).
     pub frequency_hz: f64,
 }
 
 /// One LCO of the branch.
 #[derive(Debug, Clone, Serialize)]
 pub struct LcoPoint {
+    /// Airspeed U (m/s).
     pub speed_m_s: f64,
     /// RMS of the mid-span flapwise displacement (the paper's amplitude), mm.
     pub rms_midspan_mm: f64,
+    /// Frequency (Hz).
     pub frequency_hz: f64,
+    /// Whether it is stable (Floquet multipliers strictly inside the unit circle, spec §6.4).
     pub stable: bool,
     /// Largest modulus of the non-trivial Floquet multipliers.
     pub max_floquet: f64,
@@ -46,6 +56,11 @@ pub struct LcoPoint {
     /// the multiplier fields NaN); absent when it was labelled.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub unlabelled: Option<String>,
+    /// Why the cycle leaves the beam theory's validity ([`cycle_validity`]: the static bounds
+    /// of [`statics::validity`] held against its peaks), if it does: such a point is a result
+    /// of the equations, not a prediction for the wing. Absent when the cycle is inside.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub outside_validity: Option<String>,
 }
 
 /// The harmonic-balance formulation of a branch; serialised as `"classical"` / `"aft"`.
@@ -79,12 +94,19 @@ impl std::fmt::Display for Method {
 pub struct LcoBranch {
     /// The formulation (spec §6.3a or §6.3b).
     pub method: Method,
+    /// Harmonics H of the balance (1 for the classical one).
     pub harmonics: usize,
+    /// The Hopf point the branch starts from.
     pub hopf: Hopf,
+    /// Folds of the branch, in order along it.
     pub folds: Vec<FoldPoint>,
+    /// The points of the branch, in order from the Hopf point.
     pub branch: Vec<LcoPoint>,
     /// Speed range in which a stable LCO and the stable static state coexist.
     pub coexistence_m_s: Option<[f64; 2]>,
+    /// Speed of the first point along the branch (from the Hopf point) whose cycle leaves the
+    /// beam theory's validity ([`LcoPoint::outside_validity`]), if one does.
+    pub outside_validity_from_m_s: Option<f64>,
     /// Why the continuation stopped (bound reached, point limit, failure report): the text
     /// of `stop_reason`.
     pub stop: String,
@@ -105,6 +127,10 @@ impl LcoBranch {
         stop: BranchStop,
     ) -> LcoBranch {
         let coexistence_m_s = coexistence(&branch, &folds, hopf.speed_m_s);
+        let outside_validity_from_m_s = branch
+            .iter()
+            .find(|p| p.outside_validity.is_some())
+            .map(|p| p.speed_m_s);
         LcoBranch {
             method: formulation,
             harmonics,
@@ -112,6 +138,7 @@ impl LcoBranch {
             folds,
             branch,
             coexistence_m_s,
+            outside_validity_from_m_s,
             stop: stop.describe(formulation),
             stop_reason: stop,
         }
@@ -121,7 +148,9 @@ impl LcoBranch {
 /// Where a branch ended: the last accepted point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LastPoint {
+    /// Airspeed U (m/s).
     pub speed_m_s: f64,
+    /// RMS of the mid-span flapwise displacement over the cycle (mm), the paper's LCO amplitude.
     pub rms_midspan_mm: f64,
 }
 
@@ -130,27 +159,40 @@ pub struct LastPoint {
 pub enum BranchStop {
     /// The continuation's point limit.
     PointLimit {
+        /// The limit (points).
         limit: usize,
+        /// The last point.
         last: Option<LastPoint>,
     },
     /// The branch reached (`landed`) or left the speed range at `bound` (m/s).
     SpeedBound {
+        /// The bound (m/s).
         bound: f64,
+        /// Whether the last point lies on the bound.
         landed: bool,
+        /// The last point.
         last: Option<LastPoint>,
     },
     /// A cycle's tip twist (amplitude, or peak over the cycle when `peak_deg` is given)
     /// passed the bound `limit_deg`: beyond it the beam model is not valid (spec §6.5).
     TipTwist {
+        /// The bound (degrees).
         limit_deg: f64,
+        /// The peak tip twist over the cycle (degrees; the AFT balance's), if known.
         peak_deg: Option<f64>,
+        /// The last point.
         last: Option<LastPoint>,
     },
     /// The observer stopped the branch for another reason.
-    Observer { last: Option<LastPoint> },
+    Observer {
+        /// The last point.
+        last: Option<LastPoint>,
+    },
     /// The continuation failed after the points found (which stand).
     Failed {
+        /// The continuation's error.
         error: String,
+        /// The last point before it.
         last: Option<LastPoint>,
     },
 }
@@ -257,6 +299,40 @@ impl BranchStop {
     }
 }
 
+/// Typical LCO displacement as a fraction of the span: the arclength scale of the modal
+/// displacement unknowns of a branch (m per m of span, spec §6.4). 1 cm on the 0.4508 m
+/// Tang–Dowell wing, the scale these branches were tuned with, so that the paper wing's
+/// branches are unchanged; the same fraction as time marching's displacement scale
+/// ([`crate::analysis::time_march::MarchSettings::displacement_scale_span`]).
+pub const DISPLACEMENT_SCALE_SPAN: f64 = 1e-2 / 0.4508;
+
+/// Typical LCO twist: the arclength scale of the torsion unknowns (rad, ≈ 0.57°). An angle,
+/// so it does not grow with the wing's size.
+pub const TWIST_SCALE_RAD: f64 = 1e-2;
+
+/// Typical LCO displacement (m) of a wing of span `span` (m): [`DISPLACEMENT_SCALE_SPAN`] of it.
+pub fn displacement_scale(span: f64) -> f64 {
+    DISPLACEMENT_SCALE_SPAN * span
+}
+
+/// Why a cycle lies outside the beam theory's validity, if it does: the bounds of a static
+/// state ([`statics::validity`]: |tip deflection| ≤ span/2, |tip twist| ≤ 60°, spec §6.5) held
+/// against the largest tip deflection and the largest |tip twist| of the states `tips` sampled
+/// over the cycle (the mean plus the oscillation, not its RMS). `span` in m.
+pub fn cycle_validity(span: f64, tips: impl IntoIterator<Item = TipDeflection>) -> Option<String> {
+    let (mut deflection, mut twist) = (0.0_f64, 0.0_f64);
+    for tip in tips {
+        let d = tip.flap_m.hypot(tip.chord_m);
+        if !(d.is_finite() && tip.twist_deg.is_finite()) {
+            return statics::validity_bounds(span, d, tip.twist_deg);
+        }
+        deflection = deflection.max(d);
+        twist = twist.max(tip.twist_deg.abs());
+    }
+    statics::validity_bounds(span, deflection, twist)
+        .map(|why| format!("peak over the cycle: {why}"))
+}
+
 /// Whether the case switches no nonlinearity on (linear structure, no stall model): its
 /// Hopf point starts a family of neutral cycles at one speed, not a limit cycle.
 pub fn is_linear(case: &Case) -> bool {
@@ -268,6 +344,7 @@ pub fn is_linear(case: &Case) -> bool {
 #[derive(Debug, Clone, Copy, thiserror::Error)]
 #[error("no LCO: the system is linear (structure.nonlinearity = linear, aero.stall.model = none): its flutter point at {:.4} m/s, {:.3} Hz starts neutral cycles of any amplitude at that one speed, not a limit cycle; switch on a nonlinearity to follow an LCO branch", hopf.speed_m_s, hopf.frequency_hz)]
 pub struct LinearSystem {
+    /// The Hopf point the branch starts from.
     pub hopf: Hopf,
 }
 
@@ -405,6 +482,7 @@ pub struct Traced {
     pub branch: Vec<LcoPoint>,
     /// Each fold: the index of the first point after it, its unknowns and its speed.
     pub folds: Vec<(usize, Vec<f64>, f64)>,
+    /// Why it stopped.
     pub stop: BranchStop,
 }
 
@@ -545,6 +623,7 @@ mod tests {
             rms_tip_twist_deg: 0.0,
             peak_alpha_deg: 0.0,
             unlabelled: None,
+            outside_validity: None,
         }
     }
 

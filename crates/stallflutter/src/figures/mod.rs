@@ -1,7 +1,7 @@
 //! What each command writes for a person: tables, CSV files and plots (spec §7). The
 //! analyses return typed results; this module turns them into files, so the CLI stays thin.
 //! One submodule per analysis; CSV rows are `Serialize` records (the header is their field
-//! names, [`output::write_records`]).
+//! names, [`crate::output::write_records`]).
 
 mod flutter;
 mod hb;
@@ -57,6 +57,16 @@ fn figure(title: &str, x: &str, y: &str, series: Vec<Series>) -> Figure {
         x_range: None,
         y_range: None,
         log_y: false,
+    }
+}
+
+/// What a figure's title cites: the paper's figure (`paper Fig. 3a`) where the case has the
+/// paper's values ([`crate::reference::has_paper_values`]), else the case by its name.
+fn cites(case: &crate::case::Case, paper_figure: &str) -> String {
+    if crate::reference::has_paper_values(case) {
+        format!("paper Fig. {paper_figure}")
+    } else {
+        format!("case {}", case.name)
     }
 }
 
