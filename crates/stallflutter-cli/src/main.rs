@@ -66,6 +66,10 @@ enum Command {
         /// Reduced resolution (seconds instead of minutes; for a quick look and tests).
         #[arg(long)]
         quick: bool,
+        /// Continue an interrupted run into the same DIR: the time-marching sweeps go on
+        /// after their last recorded speed (docs/reliability.md).
+        #[arg(long)]
+        resume: bool,
     },
     /// Fit the unknown data (damping, stall angle and slopes, stall-model variants) to the
     /// paper's stated results (spec §9); writes calibration.json into DIR.
@@ -75,6 +79,10 @@ enum Command {
         /// A small search (seconds; for a quick look and tests).
         #[arg(long)]
         quick: bool,
+        /// Continue an interrupted run into the same DIR: candidates already on record
+        /// (calibration_candidates.jsonl) are not evaluated again (docs/reliability.md).
+        #[arg(long)]
+        resume: bool,
     },
     /// LCO branches by harmonic balance with continuation and Floquet stability (spec §6.3–§6.4).
     Hb {
@@ -92,6 +100,10 @@ enum Command {
         json: bool,
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Accepted for scripts that resume every command: the branch (seconds) is computed
+        /// again from the start, which gives the uninterrupted run's files (docs/reliability.md).
+        #[arg(long, requires = "out")]
+        resume: bool,
     },
     /// Time marching: speed sweeps up and down (LCO hysteresis, spec §6.5), one time history,
     /// or the ablation of spec §6.6.
@@ -482,14 +494,15 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
             study(&file, &out, so)?;
             finish(claimed)?;
         }
-        Command::Calibrate { out, quick } => {
+        Command::Calibrate { out, quick, resume } => {
             let settings = if quick {
                 calibrate::CalibrationSettings::quick()
             } else {
                 calibrate::CalibrationSettings::default()
             };
             let claimed = claim(Some(&out))?;
-            let r = calibrate::calibrate(&Wing::new(&case)?, &settings)?;
+            let r =
+                calibrate::calibrate_recorded(&Wing::new(&case)?, &settings, Some(&out), resume)?;
             stallflutter::output::write_json(out.join("calibration.json"), &r)?;
             finish(claimed)?;
             let rows: Vec<Vec<String>> = r
@@ -520,7 +533,7 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
                 out.join("calibration.json").display()
             )?;
         }
-        Command::Reproduce { out, quick } => {
+        Command::Reproduce { out, quick, resume } => {
             let settings = reproduce::ReproduceSettings::for_case(&case, quick)?;
             let claimed = claim(Some(&out))?;
             let spinner = ProgressBar::new_spinner();
@@ -531,7 +544,7 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
             spinner.set_message("running static, flutter, HB, time marching, ablation and root-angle study in parallel");
             let started = std::time::Instant::now();
             let wing = Wing::new(&case)?;
-            let r = reproduce::reproduce(&wing, &settings, &|m| {
+            let r = reproduce::reproduce_recorded(&wing, &settings, Some(&out), resume, &|m| {
                 spinner.println(format!("  {m} ({:.0} s)", started.elapsed().as_secs_f64()))
             })?;
             spinner.finish_and_clear();
@@ -579,7 +592,13 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
             speeds,
             json,
             out,
+            resume,
         } => {
+            if resume {
+                eprintln!(
+                    "note: hb is not resumable (one short continuation); computing the branch from the start"
+                );
+            }
             let speeds = match speeds {
                 Some(text) => text,
                 None => {

@@ -227,6 +227,24 @@ pub enum ReproduceError {
     Model(#[from] crate::model::ModelError),
     #[error("default speed ranges: {0}")]
     Speeds(#[from] SpeedsError),
+    /// The run's records could not be read or written, or belong to another run.
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
+}
+
+/// Sub-directory of `reproduce --out DIR` that holds the records of its time-marching sweeps
+/// (`march/`, `literal-march/` and the ablation's `both/`, `stall-only/`,
+/// `structural-only/`, each a resumable sweep log) and the run's fingerprint.
+pub const RECORDS_DIR: &str = "records";
+const RECORDS_META: &str = "reproduce_meta.json";
+const RECORDS_LOCK: &str = ".stallflutter-reproduce.lock";
+
+/// What a reproduction's records depend on; checked before anything is computed on a resume.
+#[derive(Debug, Clone, Serialize)]
+struct Fingerprint<'a> {
+    version: &'a str,
+    case_toml: String,
+    settings: &'a ReproduceSettings,
 }
 
 /// The paper's literal stall model: the deficit moment at the quarter chord (spec §4.4).
@@ -274,7 +292,52 @@ pub fn reproduce(
     settings: &ReproduceSettings,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<Reproduction, ReproduceError> {
+    reproduce_recorded(wing, settings, None, false, progress)
+}
+
+/// [`reproduce`] with the time-marching sweeps (the long part) recorded speed by speed under
+/// `dir/`[`RECORDS_DIR`] as they are done. With `resume`, each sweep goes on after its last
+/// recorded speed, and the result is the one an uninterrupted run gives; the
+/// frequency-domain analyses (seconds) are computed again. Records of another case, settings
+/// or program version are refused before anything is computed
+/// ([`crate::output::OutputError::Resume`]).
+pub fn reproduce_recorded(
+    wing: &Arc<Wing>,
+    settings: &ReproduceSettings,
+    dir: Option<&std::path::Path>,
+    resume: bool,
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<Reproduction, ReproduceError> {
     let case = wing.case();
+    let records = dir.map(|d| d.join(RECORDS_DIR));
+    // Held to the end; it also marks the directory as this program's, so that a later run
+    // removes the temporary files a killed one left in the sweeps' logs.
+    let _lock = match &records {
+        Some(r) => {
+            let lock = crate::output::DirLock::acquire(r, RECORDS_LOCK, "reproduce")?;
+            let fingerprint = Fingerprint {
+                version: env!("CARGO_PKG_VERSION"),
+                case_toml: case.to_toml(),
+                settings,
+            };
+            let has_records = std::fs::read_dir(r).is_ok_and(|mut e| {
+                e.any(|e| e.is_ok_and(|e| e.file_type().is_ok_and(|t| t.is_dir())))
+            });
+            // The sweeps remove their own old records (each has its own fingerprint).
+            crate::output::fingerprint_check(
+                &r.join(RECORDS_META),
+                &fingerprint,
+                "reproduction",
+                resume,
+                has_records,
+                || Ok(()),
+            )?;
+            Some(lock)
+        }
+        None => None,
+    };
+    let log = |name: &str| records.as_ref().map(|r| r.join(name));
+    let (march_log, literal_log) = (log("march"), log("literal-march"));
     let applies = Applies::to(case);
     let hb_settings = ClassicalSettings {
         speed_range: settings.hb_range,
@@ -321,12 +384,18 @@ pub fn reproduce(
         },
         || -> Result<_, ReproduceError> {
             let (march, rest) = rayon::join(
-                || sweep::run(wing, &settings.march, None, false, &|_| {}),
+                || sweep::run(wing, &settings.march, march_log.as_deref(), resume, &|_| {}),
                 || {
                     rayon::join(
                         || {
                             applies.ablation.then(|| {
-                                sweep::ablation(wing, &settings.ablation, None, false, &|_, _| {})
+                                sweep::ablation(
+                                    wing,
+                                    &settings.ablation,
+                                    records.as_deref(),
+                                    resume,
+                                    &|_, _| {},
+                                )
                             })
                         },
                         || {
@@ -334,8 +403,8 @@ pub fn reproduce(
                                 sweep::run(
                                     &Wing::new(&literal(case))?,
                                     &settings.literal_march,
-                                    None,
-                                    false,
+                                    literal_log.as_deref(),
+                                    resume,
                                     &|_| {},
                                 )
                             })

@@ -9,6 +9,7 @@ mod files;
 #[cfg(feature = "plots")]
 mod plot;
 mod records;
+mod resume;
 mod rundir;
 mod spectrum;
 
@@ -21,6 +22,7 @@ pub use plot::{
     PANEL_SIZE,
 };
 pub use records::write_records;
+pub use resume::{fingerprint_check, round_trips, FingerprintedLog};
 pub use rundir::{is_incomplete, is_temporary, DirLock, RunDir, INCOMPLETE, RUN_LOCK};
 pub use spectrum::{dominant_frequency, dominant_frequency_above, spectrum};
 
@@ -65,6 +67,10 @@ pub enum OutputError {
         path.display()
     )]
     Locked { path: PathBuf, holder: String },
+    /// A run asked to resume from a directory whose records cannot be trusted for it: their
+    /// fingerprint differs from the run's, or is missing.
+    #[error("cannot resume from {}: {reason}", path.display())]
+    Resume { path: PathBuf, reason: String },
     /// The path has no file name (e.g. `/` or `..`).
     #[error("not a file path: {}", path.display())]
     NotAFile { path: PathBuf },
@@ -81,6 +87,7 @@ impl OutputError {
             | OutputError::InvalidFigure { path, .. }
             | OutputError::Plot { path, .. }
             | OutputError::Locked { path, .. }
+            | OutputError::Resume { path, .. }
             | OutputError::NotAFile { path } => path,
         }
     }

@@ -396,13 +396,23 @@ impl Default for BoundedCheckSettings {
     }
 }
 
+/// Reads `null` as NaN: JSON writes a non-finite float as `null` (a diverged run's
+/// statistics), and a candidate record must read back as it was written.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// One time-marching run of the boundedness check.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CheckRun {
     pub speed_m_s: f64,
     pub state: Response,
+    /// NaN (JSON `null`) when the run diverged.
+    #[serde(deserialize_with = "nan_if_null")]
     pub rms_midspan_mm: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub rms_tip_twist_deg: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub peak_alpha_deg: f64,
     pub frequency_hz: Option<f64>,
 }
@@ -505,15 +515,28 @@ pub struct MeasureSettings {
     pub bounded: BoundedCheckSettings,
 }
 
-/// The stall-off configuration with the (then irrelevant) stall data normalised, so that
-/// candidates differing only in stall data share it.
-fn structural_key(case: &Case) -> String {
+/// The cache key of a candidate's stall-off measurement: the stall-off case (spec §6.6) with
+/// only the stall data that the model never reads when `aero.stall.model = "none"` set to
+/// fixed values (the breakpoint α_st, a_nL, a_nM and its mirror, the onset delay, a polar:
+/// [`crate::aero::AeroParams`] uses them only where stall is on), so that candidates differing
+/// only in those share one measurement.
+///
+/// The stall filter's data (a, r, e, τ_f, the e-term form) and the deficit moment's reference
+/// point stay in the key: with stall off they still enter the model (the filter states and
+/// their moment arm, the frequency-domain filter coefficients), so they change its numbers at
+/// round-off level, and through a fold or a Floquet margin the measurement itself. The key
+/// used to normalise them too; then which candidate filled the entry first (an order of
+/// completion, hence of threads and load) decided the others' stall-off measures.
+pub fn structural_key(case: &Case) -> String {
     let mut c = Ablation::StructuralOnly.apply(case);
-    let d = Case::tang_dowell().aero.stall;
-    c.aero.stall = Stall {
-        model: c.aero.stall.model,
-        ..d
-    };
+    let s = &mut c.aero.stall;
+    s.angle_deg = 0.0;
+    s.lift_slope = 0.0;
+    s.moment_slope = 0.0;
+    s.symmetric = true;
+    s.onset_delay_semichords = 0.0;
+    s.polar = Vec::new();
+    s.polar_tolerance = None;
     c.to_toml()
 }
 

@@ -27,7 +27,7 @@ use crate::analysis::harmonic_balance::{
 use crate::analysis::lco::{self, Formulation};
 use crate::analysis::sweep::{self, Ablation, SweepError, SweepSettings};
 use crate::analysis::time_march::{self, MarchError, MarchSettings, Response};
-use crate::case::{self, Case, CaseError, DeficitMomentReference, Stall};
+use crate::case::{self, Case, CaseError, DeficitMomentReference};
 use crate::model::{ModelError, Wing};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -65,6 +65,9 @@ pub enum CalibrationError {
     Settings(String),
     #[error("no candidate could be evaluated; first failure: {0}")]
     NoCandidate(String),
+    /// The candidate records could not be read or written, or do not belong to this run.
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
 }
 
 // ------------------------------------------------------------------ optimiser
@@ -449,6 +452,154 @@ fn product<T: Clone>(lists: &[Vec<T>]) -> Vec<Vec<T>> {
     })
 }
 
+// ------------------------------------------------------------------ candidate records
+
+/// File of the per-candidate records of `calibrate --out DIR` (JSON lines, one
+/// [`CandidateRecord`] per evaluated candidate).
+pub const CANDIDATE_LOG: &str = "calibration_candidates.jsonl";
+/// Fingerprint of what the candidate records were computed with ([`CandidateFingerprint`]).
+pub const CANDIDATE_META: &str = "calibration_meta.json";
+const CANDIDATE_LOCK: &str = ".stallflutter-calibrate.lock";
+
+/// One evaluated candidate on record: its place in the search's order and its evaluation.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CandidateRecord {
+    /// Position of the evaluation in the search's own order (grid, pattern polls,
+    /// sensitivities), which depends only on the case and the settings.
+    pub index: usize,
+    pub evaluated: Evaluated,
+}
+
+/// Everything the candidate records depend on: a resume with anything else is refused.
+#[derive(Debug, Clone, Serialize)]
+pub struct CandidateFingerprint {
+    /// The program's version: another version may compute other numbers.
+    pub version: String,
+    /// The resolved base case (TOML).
+    pub case_toml: String,
+    pub settings: CalibrationSettings,
+}
+
+/// The evaluations of one calibration, in the search's order whatever order they finish
+/// in, with the optional record log a resumed run takes finished candidates from.
+struct Ledger<'a> {
+    base: &'a Case,
+    targets: &'a [Target],
+    measure: &'a MeasureSettings,
+    cache: StructuralCache,
+    /// Evaluations so far, in the search's order.
+    log: Mutex<Vec<Evaluated>>,
+    records: Option<Mutex<crate::output::FingerprintedLog<CandidateRecord>>>,
+    /// Candidates already on record, by index (a resumed run).
+    on_record: HashMap<usize, Evaluated>,
+}
+
+impl Ledger<'_> {
+    /// Evaluates `candidates` (in parallel) as the next evaluations of the search and returns
+    /// them in their order; each is recorded as soon as it is done, and one already on record
+    /// is taken from there.
+    fn batch(
+        &self,
+        candidates: Vec<Settings>,
+        stage: &str,
+    ) -> Result<Vec<Evaluated>, CalibrationError> {
+        use rayon::prelude::*;
+        let first = self.log.lock().map(|l| l.len()).unwrap_or(0);
+        let done: Vec<Evaluated> = candidates
+            .into_par_iter()
+            .enumerate()
+            .map(|(k, s)| -> Result<Evaluated, CalibrationError> {
+                let index = first + k;
+                if let Some(e) = self.on_record.get(&index) {
+                    if e.settings == s && e.stage == stage {
+                        return Ok(e.clone());
+                    }
+                    return Err(self.foreign(index));
+                }
+                let e = evaluate(
+                    self.base,
+                    &s,
+                    self.targets,
+                    self.measure,
+                    Some(&self.cache),
+                    stage,
+                );
+                if let Some(r) = &self.records {
+                    let rec = CandidateRecord {
+                        index,
+                        evaluated: e.clone(),
+                    };
+                    // A record that would not read back identically is left out: the
+                    // candidate is then evaluated again on a resume.
+                    if crate::output::round_trips(&rec) {
+                        let mut r = r
+                            .lock()
+                            .map_err(|_| CalibrationError::Settings("record log".into()))?;
+                        r.log.append(&rec)?;
+                    }
+                }
+                Ok(e)
+            })
+            .collect::<Result<_, _>>()?;
+        if let Ok(mut l) = self.log.lock() {
+            l.extend(done.iter().cloned());
+        }
+        Ok(done)
+    }
+
+    /// Rewrites the record log in the search's order (records are appended in the order they
+    /// finish, which depends on threads and load), so that the finished directory is the same
+    /// whatever happened on the way.
+    fn sort_records(&self) -> Result<(), CalibrationError> {
+        let Some(r) = &self.records else {
+            return Ok(());
+        };
+        let r = r
+            .lock()
+            .map_err(|_| CalibrationError::Settings("record log".into()))?;
+        let log = self
+            .log
+            .lock()
+            .map_err(|_| CalibrationError::Settings("evaluation log".into()))?;
+        let mut bytes = Vec::new();
+        for (index, e) in log.iter().enumerate() {
+            let rec = CandidateRecord {
+                index,
+                evaluated: e.clone(),
+            };
+            if crate::output::round_trips(&rec) {
+                let line = serde_json::to_vec(&rec).map_err(|source| {
+                    crate::output::OutputError::Json {
+                        path: r.log.path().to_path_buf(),
+                        source,
+                    }
+                })?;
+                bytes.extend_from_slice(&line);
+                bytes.push(b'\n');
+            }
+        }
+        crate::output::write_atomic(r.log.path(), &bytes)?;
+        Ok(())
+    }
+
+    fn foreign(&self, index: usize) -> CalibrationError {
+        let path = self
+            .records
+            .as_ref()
+            .and_then(|r| r.lock().ok().map(|r| r.log.path().to_path_buf()))
+            .unwrap_or_default();
+        CalibrationError::Output(crate::output::OutputError::CorruptLog {
+            path,
+            line: index + 1,
+            reason: format!(
+                "candidate {index} on record has other settings or another stage than this \
+                 search's candidate {index} (a foreign record)"
+            ),
+        })
+    }
+}
+
 // ------------------------------------------------------------------ calibration
 
 /// Fit the unknown data of spec §9 to the paper's stated results (see the module docs).
@@ -456,21 +607,66 @@ pub fn calibrate(
     wing: &Arc<Wing>,
     settings: &CalibrationSettings,
 ) -> Result<CalibrationResult, CalibrationError> {
-    use rayon::prelude::*;
+    calibrate_recorded(wing, settings, None, false)
+}
+
+/// [`calibrate`] with a record of every evaluated candidate in `dir` ([`CANDIDATE_LOG`],
+/// appended as each finishes, with the fingerprint [`CANDIDATE_META`]). With `resume`, the
+/// candidates already on record are taken from it instead of being evaluated again, and the
+/// result is the one an uninterrupted run gives; records of another case, settings or program
+/// version are refused ([`crate::output::OutputError::Resume`]), as are records that do not
+/// match the search's candidates ([`crate::output::OutputError::CorruptLog`]).
+pub fn calibrate_recorded(
+    wing: &Arc<Wing>,
+    settings: &CalibrationSettings,
+    dir: Option<&std::path::Path>,
+    resume: bool,
+) -> Result<CalibrationResult, CalibrationError> {
     let clock = std::time::Instant::now();
     settings.check()?;
     let base = wing.case();
     let params = &settings.parameters;
     let targets = &settings.targets;
     let ms = &settings.measure;
-    let cache: StructuralCache = Mutex::new(HashMap::new());
-    let log: Mutex<Vec<Evaluated>> = Mutex::new(Vec::new());
-    let eval = |s: &Settings, stage: &str| -> Evaluated {
-        let e = evaluate(base, s, targets, ms, Some(&cache), stage);
-        if let Ok(mut l) = log.lock() {
-            l.push(e.clone());
+    let (records, on_record) = match dir {
+        Some(d) => {
+            let fingerprint = CandidateFingerprint {
+                version: env!("CARGO_PKG_VERSION").into(),
+                case_toml: base.to_toml(),
+                settings: settings.clone(),
+            };
+            let (log, recs) = crate::output::FingerprintedLog::<CandidateRecord>::open(
+                d,
+                CANDIDATE_META,
+                CANDIDATE_LOG,
+                CANDIDATE_LOCK,
+                &fingerprint,
+                "calibration",
+                resume,
+            )?;
+            let mut on_record = HashMap::new();
+            for (i, r) in recs.into_iter().enumerate() {
+                if on_record.insert(r.index, r.evaluated).is_some() {
+                    return Err(crate::output::OutputError::CorruptLog {
+                        path: log.log.path().to_path_buf(),
+                        line: log.log.line_of(i),
+                        reason: format!("candidate {} is on record twice", r.index),
+                    }
+                    .into());
+                }
+            }
+            (Some(Mutex::new(log)), on_record)
         }
-        e
+        None => (None, HashMap::new()),
+    };
+    let ledger = Ledger {
+        base,
+        targets,
+        measure: ms,
+        cache: Mutex::new(HashMap::new()),
+        log: Mutex::new(Vec::new()),
+        records,
+        on_record,
     };
 
     // Stage 1: every discrete combination on the coarse continuous grid.
@@ -501,12 +697,16 @@ pub fn calibrate(
     let jobs: Vec<(usize, Vec<f64>)> = (0..combos.len())
         .flat_map(|c| grid.iter().map(move |x| (c, x.clone())))
         .collect();
+    let grid_evals = ledger.batch(
+        jobs.iter()
+            .map(|(c, x)| candidate(&combos[*c], params, x))
+            .collect(),
+        "grid",
+    )?;
     let graded: Vec<(usize, Vec<f64>, Evaluated)> = jobs
-        .par_iter()
-        .map(|(c, x)| {
-            let e = eval(&candidate(&combos[*c], params, x), "grid");
-            (*c, x.clone(), e)
-        })
+        .into_iter()
+        .zip(grid_evals)
+        .map(|((c, x), e)| (c, x, e))
         .collect();
     if graded.iter().all(|g| g.2.measures.is_none()) {
         let first = graded
@@ -539,11 +739,29 @@ pub fn calibrate(
     let upper: Vec<f64> = params.iter().map(|p| p.upper).collect();
     let steps: Vec<f64> = params.iter().map(|p| p.step).collect();
     let mut searches = Vec::new();
+    // The first failure to record (or take from the record) a candidate ends the search.
+    let failure: Mutex<Option<CalibrationError>> = Mutex::new(None);
     for &k in &starts {
         let (c, x0, e0) = &per_combo[k];
-        let f = |x: &[f64]| eval(&candidate(&combos[*c], params, x), "pattern").objective;
-        searches.push(pattern_search(
-            f,
+        let polls = |ys: &[Vec<f64>]| -> Vec<f64> {
+            let mut failed = failure.lock().unwrap_or_else(|p| p.into_inner());
+            if failed.is_some() {
+                return vec![f64::NAN; ys.len()];
+            }
+            let cands = ys
+                .iter()
+                .map(|y| candidate(&combos[*c], params, y))
+                .collect();
+            match ledger.batch(cands, "pattern") {
+                Ok(es) => es.iter().map(|e| e.objective).collect(),
+                Err(e) => {
+                    *failed = Some(e);
+                    vec![f64::NAN; ys.len()]
+                }
+            }
+        };
+        searches.push(crate::nl::pattern::pattern_search(
+            polls,
             x0,
             e0.objective,
             &lower,
@@ -552,9 +770,12 @@ pub fn calibrate(
             &settings.pattern,
         ));
     }
+    if let Some(e) = failure.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(e);
+    }
 
     let pick = |physical: bool| -> Option<Evaluated> {
-        let l = log.lock().ok()?;
+        let l = ledger.log.lock().ok()?;
         l.iter()
             .filter(|e| e.measures.is_some() && (!physical || e.is_physical()))
             .min_by(|a, b| a.objective.total_cmp(&b.objective))
@@ -564,7 +785,8 @@ pub fn calibrate(
     // Among the candidates within `tie_tolerance` of the lowest objective, the one with the
     // fewest departures from physical data (then the lowest objective) is the calibration.
     let best = {
-        let l = log
+        let l = ledger
+            .log
             .lock()
             .map_err(|_| CalibrationError::NoCandidate("log".into()))?;
         l.iter()
@@ -608,17 +830,29 @@ pub fn calibrate(
             (i, lo, hi)
         })
         .collect();
+    let at = |i: usize, v: f64| {
+        let mut x = x_best.clone();
+        x[i] = v;
+        candidate(&fixed, params, &x)
+    };
+    let mut probe_evals_flat = ledger
+        .batch(
+            probes
+                .iter()
+                .flat_map(|&(i, lo, hi)| [at(i, lo), at(i, hi)])
+                .collect(),
+            "sensitivity",
+        )?
+        .into_iter();
     let probe_evals: Vec<(usize, f64, f64, Evaluated, Evaluated)> = probes
-        .par_iter()
-        .map(|&(i, lo, hi)| {
-            let at = |v: f64| {
-                let mut x = x_best.clone();
-                x[i] = v;
-                eval(&candidate(&fixed, params, &x), "sensitivity")
-            };
-            (i, lo, hi, at(lo), at(hi))
+        .iter()
+        .filter_map(|&(i, lo, hi)| {
+            let a = probe_evals_flat.next()?;
+            let b = probe_evals_flat.next()?;
+            Some((i, lo, hi, a, b))
         })
         .collect();
+    ledger.sort_records()?;
     let mut sensitivities = Vec::new();
     for (i, lo, hi, a, b) in &probe_evals {
         let (Some(ma), Some(mb)) = (&a.measures, &b.measures) else {
@@ -674,7 +908,7 @@ pub fn calibrate(
             why: c.why.clone(),
         })
         .collect();
-    let evaluated = log.into_inner().unwrap_or_default();
+    let evaluated = ledger.log.into_inner().unwrap_or_default();
     Ok(CalibrationResult {
         parameters,
         choices,
