@@ -75,23 +75,23 @@ const JOBS: [Job; 5] = [
     },
     Job {
         name: "hb",
+        // `--resume` is accepted and recomputes the branch (docs/reliability.md).
         args: &["hb"],
-        resumable: false,
+        resumable: true,
         default_trials: 3,
         threads: 0,
     },
     Job {
         name: "reproduce --quick",
         args: &["reproduce", "--quick"],
-        resumable: false,
+        resumable: true,
         default_trials: 2,
         threads: 0,
     },
     Job {
         name: "calibrate --quick",
-        // A smaller wing (2 flap modes, 4 strips) keeps the suite within its budget. One
-        // thread: with several, the search's result depends on the order in which candidates
-        // finish (two concurrent runs differed; reported in docs/reliability.md).
+        // A smaller wing (2 flap modes, 4 strips) keeps the suite within its budget; rayon's
+        // default threads (the result no longer depends on them).
         args: &[
             "--set",
             "modes.flap=2",
@@ -100,9 +100,9 @@ const JOBS: [Job; 5] = [
             "calibrate",
             "--quick",
         ],
-        resumable: false,
-        default_trials: 1,
-        threads: 1,
+        resumable: true,
+        default_trials: 2,
+        threads: 0,
     },
 ];
 
@@ -231,6 +231,9 @@ fn trials(job: &Job, seed: u64) -> Tally {
         } else {
             let err = String::from_utf8_lossy(&out.stderr);
             let clear = err.contains("cannot resume") || err.contains("corrupt record log");
+            if !clear {
+                eprintln!("{}: trial {trial}: {err}", job.name);
+            }
             if clear && got.contains_key("INCOMPLETE") {
                 tally.refused += 1;
             } else {
