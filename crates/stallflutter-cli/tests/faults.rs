@@ -272,3 +272,56 @@ fn killed_runs_end_complete_and_equal_or_refuse_clearly() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// `--resume` into a directory whose records were computed for another case is refused with
+/// the reason, before anything is computed, and the records are kept (`reproduce`,
+/// `calibrate`).
+#[test]
+fn resume_with_another_case_is_refused() {
+    for (name, args) in [
+        ("reproduce", &["reproduce", "--quick"][..]),
+        (
+            "calibrate",
+            &[
+                "--set",
+                "modes.flap=2",
+                "--set",
+                "aero.strips=4",
+                "calibrate",
+                "--quick",
+            ][..],
+        ),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let first = Command::new(BIN)
+            .args(args)
+            .arg("--out")
+            .arg(dir.path())
+            .output()
+            .unwrap();
+        assert!(first.status.success(), "{name}: {first:?}");
+        let before = snapshot(dir.path());
+        let started = Instant::now();
+        let again = Command::new(BIN)
+            .args(["--set", "damping.torsion=0.01"])
+            .args(args)
+            .arg("--out")
+            .arg(dir.path())
+            .arg("--resume")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&again.stderr);
+        assert_eq!(again.status.code(), Some(1), "{name}: {err}");
+        assert!(
+            err.contains("cannot resume") && err.contains("differ"),
+            "{name}: {err}"
+        );
+        assert!(started.elapsed() < Duration::from_secs(5), "{name}: not refused at once");
+        let after = snapshot(dir.path());
+        let changed: Vec<String> = differences(&before, &after)
+            .into_iter()
+            .filter(|d| d != "INCOMPLETE extra")
+            .collect();
+        assert!(changed.is_empty(), "{name}: {changed:?}");
+    }
+}
