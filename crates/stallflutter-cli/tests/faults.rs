@@ -316,7 +316,10 @@ fn resume_with_another_case_is_refused() {
             err.contains("cannot resume") && err.contains("differ"),
             "{name}: {err}"
         );
-        assert!(started.elapsed() < Duration::from_secs(5), "{name}: not refused at once");
+        assert!(
+            started.elapsed() < Duration::from_secs(5),
+            "{name}: not refused at once"
+        );
         let after = snapshot(dir.path());
         let changed: Vec<String> = differences(&before, &after)
             .into_iter()

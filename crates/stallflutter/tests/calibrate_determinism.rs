@@ -114,9 +114,8 @@ fn resumed_calibration_equals_the_uninterrupted_one() {
 
     // Interrupted after 7 candidates, finished out of order (the 7th first), the last line cut.
     let cut = tempfile::tempdir().unwrap();
-    for name in [calibrate::CANDIDATE_META] {
-        std::fs::copy(full.path().join(name), cut.path().join(name)).unwrap();
-    }
+    let meta = calibrate::CANDIDATE_META;
+    std::fs::copy(full.path().join(meta), cut.path().join(meta)).unwrap();
     let mut partial: Vec<&str> = lines[..7].to_vec();
     partial.rotate_right(1);
     let text = format!(
