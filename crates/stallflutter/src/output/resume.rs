@@ -134,3 +134,56 @@ pub fn round_trips<T: Serialize + DeserializeOwned>(value: &T) -> bool {
         .and_then(|back| serde_json::to_string(&back).ok())
         .is_some_and(|again| again == text)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn open(
+        dir: &Path,
+        fingerprint: u32,
+        resume: bool,
+    ) -> Result<(FingerprintedLog<f64>, Vec<f64>), OutputError> {
+        FingerprintedLog::open(
+            dir,
+            "meta.json",
+            "log.jsonl",
+            ".stallflutter-test.lock",
+            &fingerprint,
+            "test",
+            resume,
+        )
+    }
+
+    /// Records come back on a resume with the same fingerprint; another fingerprint or a
+    /// missing one is refused and changes nothing; a run without resume starts empty.
+    #[test]
+    fn a_resume_takes_only_records_of_its_own_fingerprint() {
+        let d = tempfile::tempdir().unwrap();
+        let (mut l, r) = open(d.path(), 1, false).unwrap();
+        assert!(r.is_empty());
+        l.log.append(&1.5).unwrap();
+        l.log.append(&2.5).unwrap();
+        drop(l);
+        let log = std::fs::read(d.path().join("log.jsonl")).unwrap();
+        assert_eq!(open(d.path(), 1, true).unwrap().1, vec![1.5, 2.5]);
+        let e = open(d.path(), 2, true).unwrap_err();
+        assert!(matches!(e, OutputError::Resume { .. }), "{e}");
+        assert_eq!(std::fs::read(d.path().join("log.jsonl")).unwrap(), log);
+        std::fs::remove_file(d.path().join("meta.json")).unwrap();
+        let e = open(d.path(), 1, true).unwrap_err();
+        assert!(e.to_string().contains("missing"), "{e}");
+        assert_eq!(std::fs::read(d.path().join("log.jsonl")).unwrap(), log);
+        assert!(open(d.path(), 2, false).unwrap().1.is_empty());
+        assert!(open(d.path(), 2, true).unwrap().1.is_empty());
+    }
+
+    /// A non-finite float is written as `null` and does not read back as a number.
+    #[test]
+    fn only_values_that_read_back_round_trip() {
+        assert!(round_trips(&0.1_f64));
+        assert!(round_trips(&vec![1e-300, -2.5e300]));
+        assert!(!round_trips(&f64::NAN));
+        assert!(round_trips(&Some(1.0_f64)));
+    }
+}
