@@ -75,23 +75,23 @@ const JOBS: [Job; 5] = [
     },
     Job {
         name: "hb",
+        // `--resume` is accepted and recomputes the branch (docs/reliability.md).
         args: &["hb"],
-        resumable: false,
+        resumable: true,
         default_trials: 3,
         threads: 0,
     },
     Job {
         name: "reproduce --quick",
         args: &["reproduce", "--quick"],
-        resumable: false,
+        resumable: true,
         default_trials: 2,
         threads: 0,
     },
     Job {
         name: "calibrate --quick",
-        // A smaller wing (2 flap modes, 4 strips) keeps the suite within its budget. One
-        // thread: with several, the search's result depends on the order in which candidates
-        // finish (two concurrent runs differed; reported in docs/reliability.md).
+        // A smaller wing (2 flap modes, 4 strips) keeps the suite within its budget; rayon's
+        // default threads (the result no longer depends on them).
         args: &[
             "--set",
             "modes.flap=2",
@@ -100,9 +100,9 @@ const JOBS: [Job; 5] = [
             "calibrate",
             "--quick",
         ],
-        resumable: false,
-        default_trials: 1,
-        threads: 1,
+        resumable: true,
+        default_trials: 2,
+        threads: 0,
     },
 ];
 
@@ -231,6 +231,9 @@ fn trials(job: &Job, seed: u64) -> Tally {
         } else {
             let err = String::from_utf8_lossy(&out.stderr);
             let clear = err.contains("cannot resume") || err.contains("corrupt record log");
+            if !clear {
+                eprintln!("{}: trial {trial}: {err}", job.name);
+            }
             if clear && got.contains_key("INCOMPLETE") {
                 tally.refused += 1;
             } else {
@@ -268,4 +271,60 @@ fn killed_runs_end_complete_and_equal_or_refuse_clearly() {
         failures.extend(t.failures.iter().cloned());
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// `--resume` into a directory whose records were computed for another case is refused with
+/// the reason, before anything is computed, and the records are kept (`reproduce`,
+/// `calibrate`).
+#[test]
+fn resume_with_another_case_is_refused() {
+    for (name, args) in [
+        ("reproduce", &["reproduce", "--quick"][..]),
+        (
+            "calibrate",
+            &[
+                "--set",
+                "modes.flap=2",
+                "--set",
+                "aero.strips=4",
+                "calibrate",
+                "--quick",
+            ][..],
+        ),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let first = Command::new(BIN)
+            .args(args)
+            .arg("--out")
+            .arg(dir.path())
+            .output()
+            .unwrap();
+        assert!(first.status.success(), "{name}: {first:?}");
+        let before = snapshot(dir.path());
+        let started = Instant::now();
+        let again = Command::new(BIN)
+            .args(["--set", "damping.torsion=0.01"])
+            .args(args)
+            .arg("--out")
+            .arg(dir.path())
+            .arg("--resume")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&again.stderr);
+        assert_eq!(again.status.code(), Some(1), "{name}: {err}");
+        assert!(
+            err.contains("cannot resume") && err.contains("differ"),
+            "{name}: {err}"
+        );
+        assert!(
+            started.elapsed() < Duration::from_secs(5),
+            "{name}: not refused at once"
+        );
+        let after = snapshot(dir.path());
+        let changed: Vec<String> = differences(&before, &after)
+            .into_iter()
+            .filter(|d| d != "INCOMPLETE extra")
+            .collect();
+        assert!(changed.is_empty(), "{name}: {changed:?}");
+    }
 }
