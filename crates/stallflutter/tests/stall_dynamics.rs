@@ -422,3 +422,44 @@ fn moment_dynamics_and_angle_point_are_checked_case_keys() {
     ])
     .unwrap();
 }
+
+/// The calibration's optional stall-dynamics candidates (issue 13) apply as `--set` would, and
+/// the one physical rule flags exactly the leads: Table 1's e = −0.6 ΔC_L² is a lag, so a
+/// positive constant e0 (lift or moment) is not defensible. The built-in mechanism case is
+/// labelled and flagged.
+#[test]
+fn leads_are_calibration_candidates_and_physical_violations() {
+    use stallflutter::analysis::calibrate::{apply, physical_violations, CalibrationSettings};
+    let base = Case::tang_dowell_mechanism();
+    let s = CalibrationSettings::default().with_stall_dynamics_candidates();
+    let lift = s.choices.iter().find(|c| c.key == "aero.stall.e").unwrap();
+    let moment = s
+        .choices
+        .iter()
+        .find(|c| c.key == "aero.stall.moment.e")
+        .unwrap();
+    for l in &lift.options {
+        for m in &moment.options {
+            let c = apply(
+                &base,
+                &[
+                    ("aero.stall.e".into(), l.clone()),
+                    ("aero.stall.moment.e".into(), m.clone()),
+                ],
+            )
+            .unwrap();
+            let leads = [c.aero.stall.e[0], c.aero.stall.moment_e()[0]];
+            let v = physical_violations(&c);
+            assert_eq!(
+                v.iter().filter(|x| x.contains("lead")).count(),
+                leads.iter().filter(|e| **e > 0.0).count(),
+                "{l} {m}: {v:?}"
+            );
+        }
+    }
+    assert!(base.note.as_deref().unwrap().contains("non-physical"));
+    assert!(!physical_violations(&base).is_empty());
+    // Without its lead the mechanism case is the literal, defensible model.
+    let literal = apply(&base, &[("aero.stall.e".into(), "[0.0, -0.6]".into())]).unwrap();
+    assert!(physical_violations(&literal).is_empty());
+}
