@@ -2,7 +2,7 @@
 //! one flutter speed (a sweep over 34–35.5 m/s by 0.5 with the lead-in from U = 0 and the
 //! refinement to 1e-4 m/s) on a 6/6/6-mode, 60-strip wing (336 states), and one speed's
 //! eigenpairs on a 12/12/12-mode, 100-strip wing (572 states). Compare the ratios within one
-//! run: `cargo bench -p stallflutter --bench eigen -- --warm-up-time 1 --measurement-time 3`.
+//! run: `cargo bench -p stallflutter --bench eigen -- --warm-up-time 1 --measurement-time 3 --noplot`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use faer::c64;
