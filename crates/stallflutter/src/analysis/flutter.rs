@@ -54,10 +54,11 @@ impl EigenSolver {
 }
 
 /// From this many states on, [`EigenSolver::Auto`] solves locally. Measured on this machine
-/// (docs/performance.md): at 62 states (the built-in wing) the dense solve takes well under a
-/// millisecond and gives every eigenvalue; around 300 states the two cost about the same per
-/// speed; above, the dense solve grows as states³ and the local one about linearly.
-pub const LOCAL_EIGEN_MIN_STATES: usize = 300;
+/// (docs/performance.md, under load): at 336 states (6/6/6 modes, 60 strips) one flutter speed
+/// took 7.8 s dense against about 23 s local (19 shifts); at 2072 states (12/12/12 modes, 400
+/// strips) one speed's eigenpairs took 62.6 s dense against 5.0 s local. With the dense cost
+/// growing as states³ and the local one about linearly, the two cross near 1000 states.
+pub const LOCAL_EIGEN_MIN_STATES: usize = 1000;
 
 /// Eigenpairs wanted per shift by the local solve: the tracked pair and its nearest
 /// neighbours (which the tracking score compares it with).
