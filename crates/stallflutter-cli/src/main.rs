@@ -122,8 +122,9 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Flutter (Hopf) curve in the plane of a case key and the airspeed: turning points,
-    /// zero-Hopf points, where the curve leaves the window (issue 14).
+    /// Flutter (Hopf) curve in the plane of a case key and the airspeed with its criticality,
+    /// and the fold curve of the classical LCO branch: turning points, zero-Hopf points,
+    /// cusps, where the curves leave the window (issue 14).
     Map {
         /// Dotted case key of the second parameter, e.g. environment.root_angle_deg.
         #[arg(long, value_name = "KEY")]
@@ -137,7 +138,7 @@ enum Command {
         speeds: Option<String>,
         #[arg(long)]
         json: bool,
-        /// Write map.json and map_hopf.csv into DIR.
+        /// Write map.json, map_hopf.csv, map_fold.csv and the plot map.png/map.svg into DIR.
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -466,14 +467,14 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
                 None => default_ranges(&nominal()?)?.hb_speeds,
             };
             let claimed = claim(out.as_deref())?;
-            let result = map::flutter_map(&case, &map::MapSettings::new(&param, range, speeds))?;
+            let result = map::map(&case, &map::MapSettings::new(&param, range, speeds))?;
             if json {
                 print_json(so, &result)?;
             } else {
                 write!(so, "{}", map::table(&result))?;
             }
             if let Some(dir) = out {
-                map::write(&dir, &result)?;
+                figures::write_map(&dir, &result)?;
             }
             finish(claimed)?;
         }

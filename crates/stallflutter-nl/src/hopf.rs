@@ -92,6 +92,41 @@ pub fn critical_eigenpair<S: HbSystem>(
     Ok((s[i], (0..n).map(|r| u[(r, i)]).collect()))
 }
 
+/// The eigenvalue of A⁻¹∂f/∂y with Im λ > 0 nearest the point iω of the imaginary axis,
+/// and its eigenvector: the mode a caller has already identified by its frequency ω (rad/s),
+/// e.g. the flutter mode of a sweep. Unlike [`critical_eigenpair`] it is not misled by an
+/// undamped, uncoupled mode that sits on the imaginary axis at every p (such a mode has
+/// Re λ = 0 but never crosses: it is no Hopf point).
+pub fn eigenpair_near<S: HbSystem>(
+    system: &mut S,
+    y: &[f64],
+    p: f64,
+    omega: f64,
+) -> Result<(Complex64, Vec<Complex64>), HopfError> {
+    let n = system.dim();
+    if y.len() != n {
+        return Err(HopfError::Dimension {
+            system: n,
+            y: y.len(),
+            phi: 0,
+        });
+    }
+    if !omega.is_finite() {
+        return Err(HopfError::Invalid("target frequency must be finite"));
+    }
+    let b = linearisation(system, y, p)?;
+    let eig = b.eigen().map_err(|_| HopfError::Eigen)?;
+    let s = eig.S();
+    let scale = (0..n).fold(0.0_f64, |m, i| m.max(s[i].norm()));
+    let target = Complex64::new(0.0, omega);
+    let i = (0..n)
+        .filter(|&i| s[i].im > 1e-12 * scale.max(f64::MIN_POSITIVE))
+        .min_by(|&i, &j| (s[i] - target).norm().total_cmp(&(s[j] - target).norm()))
+        .ok_or(HopfError::NoOscillatoryMode { p })?;
+    let u = eig.U();
+    Ok((s[i], (0..n).map(|r| u[(r, i)]).collect()))
+}
+
 /// Initial HB point (coefficients and ω) at amplitude `eps` and the continuation start
 /// that leaves the Hopf point along the LCO branch.
 ///

@@ -26,7 +26,7 @@ use num_complex::Complex64;
 
 use crate::continuation::{BranchPoint, Problem, StartDirection};
 use crate::hb::{factor_mass, HbSystem};
-use crate::hopf::critical_eigenpair;
+use crate::hopf::{critical_eigenpair, eigenpair_near};
 use crate::lu::DenseLu;
 use crate::two_param::{
     full, jacobian_along, refine_zero, start_at, trace, turning_points_p1, turning_points_p2,
@@ -146,8 +146,26 @@ fn param_column<P: Problem>(
     };
     eval(base + h, &mut rp);
     eval(base - h, &mut rm);
-    for i in 0..m {
-        out[i] = (rp[i] - rm[i]) / (2.0 * h);
+    let finite = |r: &[f64]| r.iter().all(|v| v.is_finite());
+    match (finite(&rp), finite(&rm)) {
+        (true, true) => {
+            for i in 0..m {
+                out[i] = (rp[i] - rm[i]) / (2.0 * h);
+            }
+        }
+        // At the edge of the parameter's domain (e.g. a damping ratio of 0, below which the
+        // model does not exist) one side is not evaluable: the second-order one-sided
+        // difference from the side that is, (∓3r₀ ± 4r(±h) ∓ r(±2h)) / 2h.
+        (fp, _) => {
+            let sign = if fp { 1.0 } else { -1.0 };
+            let mut r0 = vec![0.0; m];
+            eval(base, &mut r0);
+            let r1 = if fp { rp.clone() } else { rm.clone() };
+            eval(base + 2.0 * sign * h, &mut rp);
+            for i in 0..m {
+                out[i] = sign * (-3.0 * r0[i] + 4.0 * r1[i] - rp[i]) / (2.0 * h);
+            }
+        }
     }
 }
 
@@ -369,10 +387,35 @@ pub fn hopf_curve<S: HbSystem + SecondParameter>(
     start: &CurveStart,
     settings: &CurveSettings,
 ) -> Result<HopfCurve, TwoParamError> {
-    let n = sys.dim();
-    check_start(n, start)?;
+    check_start(sys.dim(), start)?;
     sys.set_second_parameter(start.p2);
-    let (lambda, v0) = critical_eigenpair(sys, &start.y, start.p1)?;
+    let pair = critical_eigenpair(sys, &start.y, start.p1)?;
+    hopf_curve_from(sys, start, pair, settings)
+}
+
+/// [`hopf_curve`] seeded with the eigenpair nearest iω (`omega` in rad/s,
+/// [`crate::eigenpair_near`]) instead of the one closest to the imaginary axis: for systems
+/// with a neutral mode that never crosses (an undamped mode decoupled from p₂), whose
+/// extended system would be singular.
+pub fn hopf_curve_near<S: HbSystem + SecondParameter>(
+    sys: &mut S,
+    start: &CurveStart,
+    omega: f64,
+    settings: &CurveSettings,
+) -> Result<HopfCurve, TwoParamError> {
+    check_start(sys.dim(), start)?;
+    sys.set_second_parameter(start.p2);
+    let pair = eigenpair_near(sys, &start.y, start.p1, omega)?;
+    hopf_curve_from(sys, start, pair, settings)
+}
+
+fn hopf_curve_from<S: HbSystem + SecondParameter>(
+    sys: &mut S,
+    start: &CurveStart,
+    (lambda, v0): (Complex64, Vec<Complex64>),
+    settings: &CurveSettings,
+) -> Result<HopfCurve, TwoParamError> {
+    let n = sys.dim();
     let norm = v0.iter().map(|c| c.norm_sqr()).sum::<f64>().sqrt();
     let v0: Vec<Complex64> = v0.iter().map(|v| v / norm).collect();
     let c = v0.clone();

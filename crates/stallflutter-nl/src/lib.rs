@@ -62,9 +62,9 @@ pub use hb::{
     AutonomousHb, ForcedHb, ForcedSystem, HbError, HbLayout, HbSettings, HbSystem,
     PeriodicLinearisation, PhaseCondition,
 };
-pub use hopf::{critical_eigenpair, hopf_start, HopfError, HopfPoint};
+pub use hopf::{critical_eigenpair, eigenpair_near, hopf_start, HopfError, HopfPoint};
 pub use hopf_curve::{
-    first_lyapunov, hopf_curve, static_fold_curve, CurveStart, HopfCurve, HopfCurvePoint,
+    first_lyapunov, hopf_curve, hopf_curve_near, static_fold_curve, CurveStart, HopfCurve, HopfCurvePoint,
     LyapunovError, StaticFoldCurve, StaticFoldPoint,
 };
 pub use newton::{

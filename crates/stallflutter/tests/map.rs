@@ -4,9 +4,10 @@
 
 use stallflutter::analysis::calibrate::apply;
 use stallflutter::analysis::flutter::{self, FlutterSettings};
-use stallflutter::analysis::map::{flutter_map, MapSettings};
+use stallflutter::analysis::harmonic_balance::{classical_branch, ClassicalSettings};
+use stallflutter::analysis::map::{flutter_map, fold_map, MapSettings};
 use stallflutter::analysis::statics;
-use stallflutter::case::Case;
+use stallflutter::case::{self, Case};
 use stallflutter::model::{Model, Wing};
 
 const KEY: &str = "environment.root_angle_deg";
@@ -170,4 +171,163 @@ fn flutter_boundary_closes_at_a_turning_point_in_root_angle() {
         up.param,
         up.speed_m_s
     );
+}
+
+/// Flutter speed and frequency of `case` with `key` = `value` by the sweep over `speeds`
+/// (1 m/s apart) and bisection to 1e-8 m/s.
+fn sweep_key(case: &Case, key: &str, value: f64, speeds: (f64, f64)) -> (f64, f64) {
+    let c = apply(case, &[(key.to_string(), format!("{value:?}"))]).unwrap();
+    let base = Wing::new(&c).unwrap();
+    let n = (speeds.1 - speeds.0).round() as usize;
+    let grid: Vec<f64> = (0..=n).map(|i| speeds.0 + i as f64).collect();
+    let fs = FlutterSettings {
+        tol: 1e-8,
+        ..FlutterSettings::default()
+    };
+    let res = flutter::sweep(&base, &grid, &fs).unwrap();
+    (
+        res.flutter_speed_m_s.unwrap(),
+        res.flutter_frequency_hz.unwrap(),
+    )
+}
+
+/// Both ends of a map that crosses its key range must be the sweep's flutter points there.
+fn check_ends(case: &Case, key: &str, range: (f64, f64), speeds: (f64, f64)) {
+    let map = flutter_map(case, &MapSettings::new(key, range, speeds)).unwrap();
+    let (first, last) = (&map.hopf_curve[0], map.hopf_curve.last().unwrap());
+    assert!((last.param - range.1).abs() < 1e-12, "{}: {}", key, map.stop);
+    for (p, value) in [(first, range.0), (last, range.1)] {
+        let (uf, ff) = sweep_key(case, key, value, speeds);
+        assert!(
+            (p.speed_m_s - uf).abs() < 1e-6 && (p.frequency_hz - ff).abs() < 1e-6 * ff,
+            "{key} = {value}: map {} m/s {} Hz, sweep {uf} m/s {ff} Hz",
+            p.speed_m_s,
+            p.frequency_hz
+        );
+    }
+}
+
+/// Issue 14, bug 1: on goland (linear, no gravity, zero root angle) the chordwise mode is
+/// undamped and uncoupled from the air, so it sits on the imaginary axis at every speed; the
+/// map took it for the critical mode and its Hopf system was singular at the start.
+#[test]
+fn map_starts_on_the_flutter_mode_of_goland() {
+    let case = case::load(Some("goland"), &[]).unwrap();
+    check_ends(&case, KEY, (0.0, 2.0), (120.0, 180.0));
+}
+
+/// Issue 14, bug 1: on hale in `damping.torsion` from 0 the central difference in the key
+/// stepped below 0, which the case refuses: there was no start tangent.
+#[test]
+fn map_in_torsion_damping_from_zero_on_hale() {
+    let case = case::load(Some("hale"), &[]).unwrap();
+    check_ends(&case, "damping.torsion", (0.0, 0.02), (25.0, 40.0));
+}
+
+/// Re λ of the eigenvalue nearest i·2πf of the linearisation about rest at (θ₀, U).
+fn rest_growth(case: &Case, theta: f64, u: f64, frequency_hz: f64) -> f64 {
+    let c = apply(case, &[(KEY.to_string(), format!("{theta:?}"))]).unwrap();
+    let b = Wing::new(&c).unwrap();
+    let x = statics::equilibrium(&b, u, &FlutterSettings::default().statics).unwrap();
+    let m = Model::new(&b, u).unwrap();
+    let target = faer::c64::new(0.0, 2.0 * std::f64::consts::PI * frequency_hz);
+    flutter::eigen_at(&m, &x)
+        .unwrap()
+        .iter()
+        .min_by(|a, b| {
+            (a.value - target)
+                .norm()
+                .total_cmp(&(b.value - target).norm())
+        })
+        .unwrap()
+        .value
+        .re
+}
+
+/// Issue 14, item 2: the criticality the map reports at θ₀ = 1° (from l₁ of the state-space
+/// model) agrees with the one-parameter classical HB branch there, an independent
+/// formulation: the branch's first points bend to the side of the flutter speed where rest
+/// is stable (dU/dA² against the side where the mode grows), so the cycles coexist with
+/// stable rest: subcritical.
+#[test]
+fn criticality_at_one_degree_agrees_with_the_hb_branch() {
+    let case = Case::tang_dowell();
+    let map = flutter_map(&case, &MapSettings::new(KEY, (0.0, 1.0), (1.0, 45.0))).unwrap();
+    let last = map.hopf_curve.last().unwrap();
+    assert!((last.param - 1.0).abs() < 1e-12, "{}", map.stop);
+
+    let c = apply(&case, &[(KEY.to_string(), "1.0".to_string())]).unwrap();
+    let settings = ClassicalSettings {
+        speed_range: (30.0, 40.0),
+        ..ClassicalSettings::default()
+    };
+    let br = classical_branch(&Wing::new(&c).unwrap(), &settings).unwrap();
+    // dU/dA² from two small-amplitude points off the start (A < 0.2 mm, long before stall).
+    let (a, b) = (&br.branch[1], &br.branch[3]);
+    assert!(b.rms_midspan_mm < 0.2, "{} mm", b.rms_midspan_mm);
+    let slope =
+        (b.speed_m_s - a.speed_m_s) / (b.rms_midspan_mm.powi(2) - a.rms_midspan_mm.powi(2));
+    let uh = last.speed_m_s;
+    let f = last.frequency_hz;
+    let unstable_above = rest_growth(&case, 1.0, uh + 0.05, f) > 0.0;
+    assert_eq!(
+        unstable_above,
+        rest_growth(&case, 1.0, uh - 0.05, f) < 0.0,
+        "no crossing at {uh} m/s"
+    );
+    let on_stable_side = (slope < 0.0) == unstable_above;
+    let expected = if on_stable_side {
+        "subcritical"
+    } else {
+        "supercritical"
+    };
+    eprintln!(
+        "θ₀ = 1°: U_H = {uh} m/s, dU/dA² = {slope:.4e} m/s/mm², l₁ = {:?}",
+        last.l1
+    );
+    assert_eq!(last.criticality, expected);
+}
+
+/// First fold speed of the one-parameter classical branch at root angle `theta`.
+fn hb_fold(case: &Case, theta: f64, speeds: (f64, f64)) -> f64 {
+    let c = apply(case, &[(KEY.to_string(), format!("{theta:?}"))]).unwrap();
+    let settings = ClassicalSettings {
+        speed_range: speeds,
+        ..ClassicalSettings::default()
+    };
+    let br = classical_branch(&Wing::new(&c).unwrap(), &settings).unwrap();
+    br.folds[0].speed_m_s
+}
+
+/// Issue 14, item 3: the fold curve of the classical LCO branch in (θ₀, U), continued from
+/// the branch's fold at θ₀ = 0 by the fold system of `cycle_fold`, lands at θ₀ = 0.5, 1 and
+/// 1.5° on the fold that the one-parameter branch finds there independently.
+fn check_folds(case: &Case) {
+    let speeds = (1.0, 45.0);
+    for theta in [0.5, 1.0, 1.5] {
+        let f = fold_map(case, &MapSettings::new(KEY, (0.0, theta), speeds)).unwrap();
+        let (first, last) = (&f.points[0], f.points.last().unwrap());
+        assert!((last.param - theta).abs() < 1e-12, "θ₀ = {theta}: {}", f.stop);
+        let u = hb_fold(case, theta, speeds);
+        eprintln!("θ₀ = {theta}: fold curve {} m/s, branch {u} m/s", last.speed_m_s);
+        assert!(
+            (last.speed_m_s - u).abs() < 1e-6,
+            "θ₀ = {theta}: fold curve {} m/s, branch {u} m/s",
+            last.speed_m_s
+        );
+        if theta == 0.5 {
+            let u0 = hb_fold(case, 0.0, speeds);
+            assert!((first.speed_m_s - u0).abs() < 1e-6, "{} vs {u0}", first.speed_m_s);
+        }
+    }
+}
+
+#[test]
+fn fold_curve_meets_the_folds_of_the_hb_branches() {
+    check_folds(&Case::tang_dowell());
+}
+
+#[test]
+fn fold_curve_meets_the_folds_of_the_hb_branches_reference_case() {
+    check_folds(&Case::tang_dowell_reference());
 }

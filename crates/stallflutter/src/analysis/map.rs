@@ -15,17 +15,25 @@
 //! reported, but at attached flow it carries only the structural nonlinearity: the stall's
 //! kink is not differentiable at A → 0.
 
+use std::sync::Arc;
+
+use faer::reborrow::ReborrowMut;
 use faer::MatMut;
 use serde::Serialize;
 
 use crate::analysis::aft::WingHb;
+use crate::analysis::harmonic_balance::{
+    classical_hopf_start, trace_classical, ClassicalHb, ClassicalSettings, HbError,
+};
+use crate::analysis::lco;
 use crate::analysis::calibrate::apply;
 use crate::analysis::flutter::{self, FlutterSettings};
 use crate::analysis::statics;
 use crate::case::Case;
 use crate::model::{Model, Wing};
+use crate::nl::continuation::Problem;
 use crate::nl::{
-    hopf_curve, ContinuationSettings, CurveSettings, CurveStart, CurveStop, Edge, HbSystem,
+    fold_curve, hopf_curve_near, static_fold_curve, ContinuationSettings, FoldStart, CurveSettings, CurveStart, CurveStop, Edge, HbSystem,
     NewtonSettings, Parameter, SecondParameter, SpecialPoint, StartDirection, Window,
 };
 
@@ -74,18 +82,33 @@ pub struct MapHopfPoint {
     pub mode: String,
     /// First Lyapunov coefficient of the smooth model (module docs), if it could be formed.
     pub l1: Option<f64>,
+    /// "subcritical" (l₁ > 0: the cycles born here coexist with stable rest, hysteresis),
+    /// "supercritical" (l₁ < 0) or "unknown" (l₁ could not be formed); see [`criticality`].
+    pub criticality: String,
     /// The equilibrium (full state of spec §5) at this point.
     #[serde(skip)]
     pub state: Vec<f64>,
 }
 
+/// One point of the divergence (static fold) curve: a real eigenvalue of the linearisation
+/// about the static state is zero, the static branch folds (spec §3.1, §6.2).
+#[derive(Debug, Clone, Serialize)]
+pub struct MapDivergencePoint {
+    /// The key's value (case units).
+    pub param: f64,
+    /// Divergence speed (m/s).
+    pub speed_m_s: f64,
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct MapSpecialPoint {
-    /// "generalized-hopf", "l1-sign-jump" (l₁ changes sign by a jump, not through zero),
+    /// Of the Hopf curve: "generalized-hopf", "l1-sign-jump" (l₁ changes sign by a jump,
+    /// not through zero),
     /// "turning-point-param" (the curve turns back in the key: beyond it this mode does not
     /// flutter), "turning-point-speed", "zero-hopf" (the static equilibrium folds: beyond it
     /// the curve is the flutter condition of the other, unphysical sheet of equilibria),
-    /// "window-exit".
+    /// "window-exit". Of the fold curve ([`map`]): "cusp", and the same turning points and
+    /// exit prefixed "fold-"; of the divergence curve, prefixed "divergence-".
     pub kind: String,
     pub param: f64,
     pub speed_m_s: f64,
@@ -104,6 +127,14 @@ pub struct MapResult {
     pub special_points: Vec<MapSpecialPoint>,
     /// Why the curve ended.
     pub stop: String,
+    /// The divergence curve through the Hopf curve's zero-Hopf point, both ways from it (empty
+    /// when the Hopf curve meets none in the window).
+    pub divergence_curve: Vec<MapDivergencePoint>,
+    /// The fold curve of the classical LCO branch ([`fold_map`]; empty from [`flutter_map`]).
+    pub fold_curve: Vec<MapFoldPoint>,
+    /// Why the fold curve ended, or why there is none (`None` from [`flutter_map`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fold_stop: Option<String>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -127,6 +158,8 @@ pub enum MapError {
     Curve(#[from] crate::nl::TwoParamError),
     #[error("AFT system: {0}")]
     Aft(#[from] crate::analysis::aft::AftError),
+    #[error("classical LCO branch for the fold curve: {0}")]
+    Hb(#[from] HbError),
 }
 
 /// Models for the last few key values.
@@ -210,9 +243,8 @@ fn key_value(case: &Case, key: &str, value: f64) -> Result<Case, MapError> {
     })
 }
 
-/// The Hopf (flutter) curve of `case` in (key, U), started from the flutter point found by
-/// the one-parameter flutter sweep at the low end of the key's range.
-pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, MapError> {
+/// The range, speed window and sweep size of `settings`, checked.
+fn check_settings(settings: &MapSettings) -> Result<(), MapError> {
     let (k0, k1) = settings.range;
     let (u0, u1) = settings.speeds;
     if !(k0.is_finite() && k1.is_finite() && k0 < k1) {
@@ -228,6 +260,48 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
     if settings.sweep_points < 2 {
         return Err(MapError::Settings("sweep_points must be at least 2".into()));
     }
+    Ok(())
+}
+
+/// The two-parameter continuation settings of a map: window = range × speeds, arclength in
+/// units of the window's sides.
+fn curve_settings(settings: &MapSettings) -> CurveSettings {
+    let (k0, k1) = settings.range;
+    let (u0, u1) = settings.speeds;
+    CurveSettings {
+        continuation: ContinuationSettings {
+            ds: settings.ds,
+            ds_min: 1e-7,
+            ds_max: settings.ds_max,
+            max_points: settings.max_points,
+            corrector: NewtonSettings {
+                abs_tol: 1e-10,
+                step_tol: 1e-10,
+                max_iterations: 15,
+                ..NewtonSettings::default()
+            },
+            ..Default::default()
+        },
+        window: Window {
+            p1_min: k0,
+            p1_max: k1,
+            p2_min: u0,
+            p2_max: u1,
+        },
+        state_scale: Vec::new(),
+        scale_p1: k1 - k0,
+        scale_p2: u1 - u0,
+        derivative_step: 1e-4,
+        ..CurveSettings::default()
+    }
+}
+
+/// The Hopf (flutter) curve of `case` in (key, U), started from the flutter point found by
+/// the one-parameter flutter sweep at the low end of the key's range.
+pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, MapError> {
+    check_settings(settings)?;
+    let (k0, _) = settings.range;
+    let (u0, u1) = settings.speeds;
     // Start: the flutter point at the low end of the range.
     let start_case = key_value(case, &settings.key, k0)?;
     let base = Wing::new(&start_case).map_err(flutter::FlutterError::from)?;
@@ -263,39 +337,17 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
         omega_ref,
         cache: Vec::new(),
     };
-    let cs = CurveSettings {
-        continuation: ContinuationSettings {
-            ds: settings.ds,
-            ds_min: 1e-7,
-            ds_max: settings.ds_max,
-            max_points: settings.max_points,
-            corrector: NewtonSettings {
-                abs_tol: 1e-10,
-                step_tol: 1e-10,
-                max_iterations: 15,
-                ..NewtonSettings::default()
-            },
-            ..Default::default()
-        },
-        window: Window {
-            p1_min: k0,
-            p1_max: k1,
-            p2_min: u0,
-            p2_max: u1,
-        },
-        state_scale: Vec::new(),
-        scale_p1: k1 - k0,
-        scale_p2: u1 - u0,
-        derivative_step: 1e-4,
-        ..CurveSettings::default()
-    };
+    let cs = curve_settings(settings);
     let start = CurveStart {
         y,
         p1: k0,
         p2: uf,
         direction: StartDirection::IncreasingP,
     };
-    let curve = hopf_curve(&mut family, &start, &cs)?;
+    // Seeded with the sweep's flutter pair: an undamped mode that no airspeed couples (the
+    // chordwise mode of a wing without root angle or gravity) sits on the imaginary axis at
+    // every U and would otherwise be taken for the critical one.
+    let curve = hopf_curve_near(&mut family, &start, omega_ref, &cs)?;
     let two_pi = 2.0 * std::f64::consts::PI;
     let hopf_curve = curve
         .points
@@ -306,54 +358,121 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
             frequency_hz: p.omega / two_pi,
             mode: mode.clone(),
             l1: p.l1.clone().ok(),
+            criticality: criticality(p.l1.clone().ok()).to_string(),
             state: p.y.clone(),
         })
         .collect();
-    let edge_name = |e: Edge| match e {
+    let mut special_points: Vec<MapSpecialPoint> = curve.special.iter().map(special_point).collect();
+    let stop = stop_text(&curve.stop, settings);
+    // The divergence (static fold) curve passes through the zero-Hopf point: started there
+    // from the nearest point of the Hopf curve, both ways.
+    let mut divergence_curve: Vec<MapDivergencePoint> = Vec::new();
+    let zero_hopf = curve.special.iter().find_map(|s| match s {
+        SpecialPoint::ZeroHopf { p1, p2, .. } => Some((*p1, *p2)),
+        _ => None,
+    });
+    if let Some((zp, zu)) = zero_hopf {
+        let (k0, k1) = settings.range;
+        let gap = |p: &crate::nl::HopfCurvePoint| {
+            ((p.p1 - zp) / (k1 - k0)).hypot((p.p2 - zu) / (u1 - u0))
+        };
+        let near = curve
+            .points
+            .iter()
+            .min_by(|a, b| gap(a).total_cmp(&gap(b)))
+            .expect("a curve with a zero-Hopf point has points");
+        for direction in [StartDirection::DecreasingP, StartDirection::IncreasingP] {
+            let decreasing = direction == StartDirection::DecreasingP;
+            let start = CurveStart {
+                y: near.y.clone(),
+                p1: zp,
+                p2: zu,
+                direction,
+            };
+            // A divergence curve that cannot be followed leaves the rest of the map standing.
+            let Ok(c) = static_fold_curve(&mut family, &start, &cs) else {
+                continue;
+            };
+            let mut pts: Vec<MapDivergencePoint> = c
+                .points
+                .iter()
+                .map(|p| MapDivergencePoint {
+                    param: p.p1,
+                    speed_m_s: p.p2,
+                })
+                .collect();
+            if decreasing {
+                pts.reverse();
+                divergence_curve = pts;
+            } else {
+                // Both halves start at the same corrected point.
+                let skip = usize::from(!divergence_curve.is_empty());
+                divergence_curve.extend(pts.into_iter().skip(skip));
+            }
+            special_points.extend(c.special.iter().map(|sp| {
+                let mut sp = special_point(sp);
+                sp.kind = format!("divergence-{}", sp.kind);
+                sp
+            }));
+        }
+    }
+    Ok(MapResult {
+        key: settings.key.clone(),
+        hopf_curve,
+        special_points,
+        stop,
+        divergence_curve,
+        fold_curve: Vec::new(),
+        fold_stop: None,
+    })
+}
+
+fn edge_name(e: Edge) -> &'static str {
+    match e {
         Edge::P1Min => "param-min",
         Edge::P1Max => "param-max",
         Edge::P2Min => "speed-min",
         Edge::P2Max => "speed-max",
+    }
+}
+
+/// A special point of the generic core as the map reports it.
+fn special_point(s: &SpecialPoint) -> MapSpecialPoint {
+    let (param, speed_m_s) = s.parameters();
+    let (kind, edge, direction) = match s {
+        SpecialPoint::GeneralizedHopf { refined: true, .. } => ("generalized-hopf", None, None),
+        // l₁ of the smooth model jumps across a stall breakpoint: not a zero.
+        SpecialPoint::GeneralizedHopf { .. } => ("l1-sign-jump", None, None),
+        SpecialPoint::ZeroHopf { .. } => ("zero-hopf", None, None),
+        SpecialPoint::Cusp { .. } => ("cusp", None, None),
+        SpecialPoint::TurningPoint { parameter, .. } => (
+            match parameter {
+                Parameter::P1 => "turning-point-param",
+                Parameter::P2 => "turning-point-speed",
+            },
+            None,
+            None,
+        ),
+        SpecialPoint::WindowExit {
+            edge, direction, ..
+        } => (
+            "window-exit",
+            Some(edge_name(*edge).to_string()),
+            Some(*direction),
+        ),
     };
-    let special_points = curve
-        .special
-        .iter()
-        .map(|s| {
-            let (param, speed_m_s) = s.parameters();
-            let (kind, edge, direction) = match s {
-                SpecialPoint::GeneralizedHopf { refined: true, .. } => {
-                    ("generalized-hopf", None, None)
-                }
-                // l₁ of the smooth model jumps across a stall breakpoint: not a zero.
-                SpecialPoint::GeneralizedHopf { .. } => ("l1-sign-jump", None, None),
-                SpecialPoint::ZeroHopf { .. } => ("zero-hopf", None, None),
-                SpecialPoint::Cusp { .. } => ("cusp", None, None),
-                SpecialPoint::TurningPoint { parameter, .. } => (
-                    match parameter {
-                        Parameter::P1 => "turning-point-param",
-                        Parameter::P2 => "turning-point-speed",
-                    },
-                    None,
-                    None,
-                ),
-                SpecialPoint::WindowExit {
-                    edge, direction, ..
-                } => (
-                    "window-exit",
-                    Some(edge_name(*edge).to_string()),
-                    Some(*direction),
-                ),
-            };
-            MapSpecialPoint {
-                kind: kind.to_string(),
-                param,
-                speed_m_s,
-                edge,
-                direction,
-            }
-        })
-        .collect();
-    let stop = match &curve.stop {
+    MapSpecialPoint {
+        kind: kind.to_string(),
+        param,
+        speed_m_s,
+        edge,
+        direction,
+    }
+}
+
+/// Why a curve ended, for a person.
+fn stop_text(stop: &CurveStop, settings: &MapSettings) -> String {
+    match stop {
         CurveStop::MaxPoints => format!("point budget of {} used up", settings.max_points),
         CurveStop::LeftWindow { edge } => format!("left the window through {}", edge_name(*edge)),
         CurveStop::FrequencyVanished { p1, p2, omega } => format!(
@@ -369,13 +488,248 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
             "stuck at {} = {p1}, U = {p2} m/s (residual {residual_norm:.3e}): {cause}",
             settings.key
         ),
+    }
+}
+
+/// The criticality of a Hopf point from its first Lyapunov coefficient (spec §6.4, issue 14).
+///
+/// For the stall nonlinearity it is also the describing-function criticality, the sign of
+/// the classical HB branch's dU/dA² at A → 0 taken with the side on which rest is unstable:
+/// off the breakpoint (static α of every strip away from the stall angle) the stall's
+/// describing function is the linear one for all amplitudes below the margin to the
+/// breakpoint, so as A → 0 the branch is that of the smooth model and bends the way l₁ says.
+/// Where a strip's static α crosses the stall angle along the Hopf curve, l₁ jumps
+/// (`l1-sign-jump` when its sign changes there): the criticality flips without a smooth
+/// generalized Hopf point.
+pub fn criticality(l1: Option<f64>) -> &'static str {
+    match l1 {
+        Some(v) if v > 0.0 => "subcritical",
+        Some(v) if v < 0.0 => "supercritical",
+        _ => "unknown",
+    }
+}
+
+// ------------------------------------------------------------- fold curve of the LCO branch
+
+/// One point of the fold curve of the classical LCO branch (issue 14): the speed at which the
+/// branch turns back in U at this key value, with the cycle there.
+#[derive(Debug, Clone, Serialize)]
+pub struct MapFoldPoint {
+    /// The key's value (case units).
+    pub param: f64,
+    /// Fold speed (m/s).
+    pub speed_m_s: f64,
+    /// Mid-span RMS flapwise displacement of the cycle at the fold (mm).
+    pub amplitude_mm: f64,
+    /// Frequency of the cycle at the fold (Hz).
+    pub frequency_hz: f64,
+}
+
+/// The fold curve of the classical LCO branch in (key, U) and how it ended.
+#[derive(Debug, Clone, Serialize)]
+pub struct MapFoldCurve {
+    /// The curve from the branch's first fold at the low end of the key's range.
+    pub points: Vec<MapFoldPoint>,
+    /// Cusps (two folds merge: the hysteresis is born or dies), turning points, the exit.
+    pub special_points: Vec<MapSpecialPoint>,
+    /// Why the curve ended (or why there is none).
+    pub stop: String,
+}
+
+/// The classical HB balance (spec §6.3a) of the wing as a problem in p = the key's value
+/// with U as the second parameter; models rebuilt from the case per key value (cached).
+struct ClassicalFamily {
+    base: Case,
+    key: String,
+    speed: f64,
+    dim: usize,
+    cache: Vec<(f64, Option<ClassicalHb>)>,
+    /// A balance of the family for the amplitude (which does not depend on the key's value
+    /// through anything but the mode shapes at the mid-span, read from the start's model).
+    probe: ClassicalHb,
+}
+
+impl ClassicalFamily {
+    fn at(&mut self, p: f64) -> Option<&mut ClassicalHb> {
+        let i = match self.cache.iter().position(|(v, _)| *v == p) {
+            Some(i) => i,
+            None => {
+                let hb = apply(&self.base, &[(self.key.clone(), format!("{p:?}"))])
+                    .ok()
+                    .and_then(|c| Wing::new(&c).ok())
+                    .and_then(|w| Model::new(&w, self.speed).ok())
+                    .map(|m| ClassicalHb::new(&m));
+                if self.cache.len() == CACHE {
+                    self.cache.remove(0);
+                }
+                self.cache.push((p, hb));
+                self.cache.len() - 1
+            }
+        };
+        self.cache[i].1.as_mut()
+    }
+}
+
+impl SecondParameter for ClassicalFamily {
+    fn second_parameter(&self) -> f64 {
+        self.speed
+    }
+    fn set_second_parameter(&mut self, p2: f64) {
+        self.speed = p2;
+    }
+}
+
+impl Problem for ClassicalFamily {
+    fn dim(&self) -> usize {
+        self.dim
+    }
+    fn residual(&mut self, x: &[f64], p: f64, r: &mut [f64]) {
+        let u = self.speed;
+        match self.at(p) {
+            Some(hb) => hb.eval(x, u, r),
+            None => r.fill(f64::NAN),
+        }
+    }
+    fn jacobian(&mut self, x: &[f64], p: f64, mut jx: MatMut<'_, f64>, jp: &mut [f64]) {
+        let u = self.speed;
+        let mut ju = vec![0.0; self.dim];
+        match self.at(p) {
+            Some(hb) => hb.fd_jacobian(x, u, jx.rb_mut(), &mut ju),
+            None => {
+                jx.fill(f64::NAN);
+                jp.fill(f64::NAN);
+                return;
+            }
+        }
+        // ∂R/∂p by differences across rebuilt models; one-sided at the edge of the key's
+        // domain (e.g. a damping ratio of 0).
+        let h = 1e-6 * (1.0 + p.abs());
+        let (mut rp, mut rm) = (vec![0.0; self.dim], vec![0.0; self.dim]);
+        self.residual(x, p + h, &mut rp);
+        self.residual(x, p - h, &mut rm);
+        let finite = |r: &[f64]| r.iter().all(|v| v.is_finite());
+        if finite(&rp) && finite(&rm) {
+            for i in 0..self.dim {
+                jp[i] = (rp[i] - rm[i]) / (2.0 * h);
+            }
+        } else {
+            let s = if finite(&rp) { 1.0 } else { -1.0 };
+            let r1 = if finite(&rp) { rp.clone() } else { rm };
+            let mut r0 = vec![0.0; self.dim];
+            self.residual(x, p, &mut r0);
+            self.residual(x, p + 2.0 * s * h, &mut rp);
+            for i in 0..self.dim {
+                jp[i] = s * (-3.0 * r0[i] + 4.0 * r1[i] - rp[i]) / (2.0 * h);
+            }
+        }
+    }
+    fn amplitude(&self, x: &[f64]) -> f64 {
+        self.probe.rms_midspan(x)
+    }
+}
+
+/// The fold curve of the classical LCO branch in (key, U) (issue 14, `cycle_fold` on the
+/// balance of spec §6.3a), started from the first genuine fold of the one-parameter branch at
+/// the low end of the key's range, with cusps, turning points and the window exit.
+pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
+    check_settings(settings)?;
+    let (k0, _) = settings.range;
+    let (u0, u1) = settings.speeds;
+    let start_case = key_value(case, &settings.key, k0)?;
+    let wing = Arc::new(Wing::new(&start_case).map_err(flutter::FlutterError::from)?);
+    let speeds: Vec<f64> = (0..settings.sweep_points)
+        .map(|i| u0 + (u1 - u0) * i as f64 / (settings.sweep_points - 1) as f64)
+        .collect();
+    let cs = ClassicalSettings {
+        speed_range: settings.speeds,
+        flutter_speeds: Some(speeds),
+        ..ClassicalSettings::default()
     };
-    Ok(MapResult {
+    let (mut hb, hopf, start) = classical_hopf_start(&wing, &cs)?;
+    let traced = trace_classical(&mut hb, hopf.frequency_hz, start, &cs, false)?;
+    let along: Vec<f64> = traced.points.iter().map(|p| p.1).collect();
+    let departure = lco::departure_index(&along, lco::VERTICAL_SEGMENT_RELATIVE * hopf.speed_m_s);
+    let Some((_, x, uf)) = traced
+        .folds
+        .iter()
+        .find(|(after, _, _)| lco::is_genuine_fold(*after, departure))
+        .cloned()
+    else {
+        return Ok(MapFoldCurve {
+            points: Vec::new(),
+            special_points: Vec::new(),
+            stop: format!(
+                "the classical branch at {} = {k0} has no fold in {u0}–{u1} m/s",
+                settings.key
+            ),
+        });
+    };
+    let n = hb.model.n_coords();
+    let phi0 = hb.model.structure().phi_index(0);
+    let mut family = ClassicalFamily {
+        base: case.clone(),
         key: settings.key.clone(),
-        hopf_curve,
-        special_points,
-        stop,
+        speed: uf,
+        dim: hb.dim(),
+        cache: Vec::new(),
+        probe: hb.clone(),
+    };
+    // Unknown scales as the one-parameter branch's: modal displacements ~1 cm, ω ~ ω_F.
+    let mut state_scale = vec![1e-2; 3 * n];
+    state_scale[2 * n + phi0] = 2.0 * std::f64::consts::PI * hopf.frequency_hz;
+    let curve_settings = CurveSettings {
+        state_scale,
+        derivative_step: 1e-5,
+        ..curve_settings(settings)
+    };
+    let start = FoldStart {
+        x,
+        p1: k0,
+        p2: uf,
+        direction: StartDirection::IncreasingP,
+    };
+    let curve = fold_curve(&mut family, &start, &curve_settings)?;
+    let points = curve
+        .points
+        .iter()
+        .map(|p| {
+            let hp = hb.unpack(&p.x, p.p2);
+            MapFoldPoint {
+                param: p.p1,
+                speed_m_s: p.p2,
+                amplitude_mm: p.amplitude * 1e3,
+                frequency_hz: hp.frequency_hz(),
+            }
+        })
+        .collect();
+    Ok(MapFoldCurve {
+        points,
+        special_points: curve.special.iter().map(special_point).collect(),
+        stop: stop_text(&curve.stop, settings),
     })
+}
+
+/// The whole map: the Hopf curve ([`flutter_map`]) and the fold curve of the classical LCO
+/// branch ([`fold_map`]) with the special points of both. A fold curve that cannot be traced
+/// (e.g. no LCO branch) leaves the Hopf curve standing and says why in `fold_stop`.
+pub fn map(case: &Case, settings: &MapSettings) -> Result<MapResult, MapError> {
+    let mut r = flutter_map(case, settings)?;
+    match fold_map(case, settings) {
+        Ok(f) => {
+            r.fold_curve = f.points;
+            r.special_points.extend(f.special_points.into_iter().map(|mut sp| {
+                // The fold curve's own turning points and exit are told apart from the Hopf
+                // curve's by a prefix.
+                if sp.kind != "cusp" {
+                    sp.kind = format!("fold-{}", sp.kind);
+                }
+                sp
+            }));
+            r.fold_stop = Some(f.stop);
+        }
+        Err(e) => r.fold_stop = Some(format!("no fold curve: {e}")),
+    }
+    Ok(r)
 }
 
 /// The map for a person: the curve's points, its special points and why it ended.
@@ -383,12 +737,16 @@ pub fn table(r: &MapResult) -> String {
     use std::fmt::Write;
     let mut s = String::new();
     let _ = writeln!(s, "Hopf (flutter) curve in ({}, U):", r.key);
-    let _ = writeln!(s, "{:>14} {:>12} {:>12}", "param", "U (m/s)", "f (Hz)");
+    let _ = writeln!(
+        s,
+        "{:>14} {:>12} {:>12}  criticality",
+        "param", "U (m/s)", "f (Hz)"
+    );
     for p in &r.hopf_curve {
         let _ = writeln!(
             s,
-            "{:>14.6} {:>12.6} {:>12.5}",
-            p.param, p.speed_m_s, p.frequency_hz
+            "{:>14.6} {:>12.6} {:>12.5}  {}",
+            p.param, p.speed_m_s, p.frequency_hz, p.criticality
         );
     }
     for sp in &r.special_points {
@@ -403,11 +761,29 @@ pub fn table(r: &MapResult) -> String {
         s.push('\n');
     }
     let _ = writeln!(s, "stop: {}", r.stop);
+    if !r.fold_curve.is_empty() {
+        let _ = writeln!(s, "Fold curve of the classical LCO branch in ({}, U):", r.key);
+        let _ = writeln!(
+            s,
+            "{:>14} {:>12} {:>12} {:>12}",
+            "param", "U (m/s)", "A (mm)", "f (Hz)"
+        );
+        for p in &r.fold_curve {
+            let _ = writeln!(
+                s,
+                "{:>14.6} {:>12.6} {:>12.4} {:>12.5}",
+                p.param, p.speed_m_s, p.amplitude_mm, p.frequency_hz
+            );
+        }
+    }
+    if let Some(fs) = &r.fold_stop {
+        let _ = writeln!(s, "fold curve stop: {fs}");
+    }
     s
 }
 
-/// `map.json` (the whole result) and `map_hopf.csv` (param, speed_m_s, frequency_hz, l1)
-/// into `dir`.
+/// `map.json` (the whole result), `map_hopf.csv` (param, speed_m_s, frequency_hz, l1) and
+/// `map_fold.csv` (param, speed_m_s, amplitude_mm, frequency_hz) into `dir`.
 pub fn write(dir: &std::path::Path, r: &MapResult) -> Result<(), crate::output::OutputError> {
     use crate::output::{write_csv, write_json};
     write_json(dir.join("map.json"), r)?;
@@ -426,6 +802,16 @@ pub fn write(dir: &std::path::Path, r: &MapResult) -> Result<(), crate::output::
     write_csv(
         dir.join("map_hopf.csv"),
         &["param", "speed_m_s", "frequency_hz", "l1"],
+        &rows,
+    )?;
+    let rows: Vec<Vec<f64>> = r
+        .fold_curve
+        .iter()
+        .map(|p| vec![p.param, p.speed_m_s, p.amplitude_mm, p.frequency_hz])
+        .collect();
+    write_csv(
+        dir.join("map_fold.csv"),
+        &["param", "speed_m_s", "amplitude_mm", "frequency_hz"],
         &rows,
     )
 }

@@ -5,12 +5,14 @@
 
 mod flutter;
 mod hb;
+mod map;
 mod march;
 mod modes;
 mod statics;
 
 pub use flutter::{flutter_table, write_flutter};
 pub use hb::{hb_table, write_hb};
+pub use map::{coexistence_polygon, write_map};
 pub use march::{
     ablation_table, march_series, march_table, write_ablation, write_history, write_march,
 };

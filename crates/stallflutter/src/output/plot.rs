@@ -15,7 +15,7 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::{
     BitMapBackend, Cartesian2d, ChartBuilder, ChartContext, DashedLineSeries, DrawingArea,
     DrawingBackend, EmptyElement, IntoDrawingArea, IntoFont, IntoLogRange, LineSeries, PathElement,
-    Ranged, Rectangle, SVGBackend, SeriesLabelPosition, Text, TriangleMarker,
+    Polygon, Ranged, Rectangle, SVGBackend, SeriesLabelPosition, Text, TriangleMarker,
 };
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{Color as _, FontStyle, RGBColor, ShapeStyle, BLACK, WHITE};
@@ -91,6 +91,8 @@ pub enum Style {
     Dashed,
     Markers(Marker),
     LineMarkers(Marker),
+    /// The polygon through the points, filled translucently (a region of a map).
+    Area,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -768,6 +770,27 @@ where
                     .map_err(s)?;
                 legend!(move |p| EmptyElement::at(p) + shape((SAMPLE_PX / 2, 0)));
             }),
+            Style::Area => {
+                let fill = ShapeStyle {
+                    color: color.mix(0.25),
+                    filled: true,
+                    stroke_width: 0,
+                };
+                // Clamped to the axes: a region that runs past them is cut at the frame.
+                let pts: Vec<Point> = series
+                    .points
+                    .iter()
+                    .copied()
+                    .filter(|&(x, y)| x.is_finite() && y.is_finite())
+                    .map(|(x, y)| (x.clamp(b.x.0, b.x.1), y.clamp(b.y.0, b.y.1)))
+                    .collect();
+                if pts.len() >= 3 {
+                    chart
+                        .draw_series(std::iter::once(Polygon::new(pts, fill)))
+                        .map_err(s)?;
+                }
+                legend!(move |(x, y)| Rectangle::new([(x, y - 5), (x + SAMPLE_PX, y + 5)], fill));
+            }
             Style::LineMarkers(m) => with_marker_shape!(m, color, |shape| {
                 for run in visible_runs(&series.points, b) {
                     chart.draw_series(LineSeries::new(run, line)).map_err(s)?;
