@@ -132,8 +132,8 @@ enum Command {
         /// Range A:B of the key's value (case units); the curve starts at A.
         #[arg(long, value_name = "A:B")]
         range: String,
-        /// Airspeed window A:B (m/s) [default: the case's `analysis.hb_speeds`, else about
-        /// the flutter speed found by a search].
+        /// Airspeed window A:B (m/s) [default: the range of the case's
+        /// `analysis.flutter_speeds`, else about the flutter speed found by a search].
         #[arg(long, value_name = "A:B")]
         speeds: Option<String>,
         #[arg(long)]
@@ -464,7 +464,15 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
             let range = parse_pair("--range", &range)?;
             let speeds = match speeds {
                 Some(text) => parse_pair("--speeds", &text)?,
-                None => default_ranges(&nominal()?)?.hb_speeds,
+                // The flutter sweep's range: the map's curves (the upper branch of a closed
+                // flutter tongue, the divergence curve) lie beyond the LCO window.
+                None => {
+                    let r = default_ranges(&nominal()?)?;
+                    match (r.flutter_speeds.first(), r.flutter_speeds.last()) {
+                        (Some(&a), Some(&b)) if a < b => (a, b),
+                        _ => r.hb_speeds,
+                    }
+                }
             };
             let claimed = claim(out.as_deref())?;
             let result = map::map(&case, &map::MapSettings::new(&param, range, speeds))?;

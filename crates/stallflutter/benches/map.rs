@@ -35,10 +35,13 @@ fn tracings(case: &Case, angles: &[f64]) -> Vec<(Option<f64>, Option<f64>)> {
 
 /// Linear interpolation at `x` of a polyline's first monotone-in-x run.
 fn at(points: &[(f64, f64)], x: f64) -> Option<f64> {
-    points.windows(2).take_while(|w| w[1].0 >= w[0].0).find_map(|w| {
-        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
-        (x >= x0 && x <= x1 && x1 > x0).then(|| y0 + (y1 - y0) * (x - x0) / (x1 - x0))
-    })
+    points
+        .windows(2)
+        .take_while(|w| w[1].0 >= w[0].0)
+        .find_map(|w| {
+            let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+            (x >= x0 && x <= x1 && x1 > x0).then(|| y0 + (y1 - y0) * (x - x0) / (x1 - x0))
+        })
 }
 
 fn benches(c: &mut Criterion) {
@@ -48,8 +51,16 @@ fn benches(c: &mut Criterion) {
     let angles: Vec<f64> = (0..=30).map(|i| 0.1 * i as f64).collect();
 
     let r = map::map(&case, &settings).unwrap();
-    let hopf: Vec<(f64, f64)> = r.hopf_curve.iter().map(|p| (p.param, p.speed_m_s)).collect();
-    let fold: Vec<(f64, f64)> = r.fold_curve.iter().map(|p| (p.param, p.speed_m_s)).collect();
+    let hopf: Vec<(f64, f64)> = r
+        .hopf_curve
+        .iter()
+        .map(|p| (p.param, p.speed_m_s))
+        .collect();
+    let fold: Vec<(f64, f64)> = r
+        .fold_curve
+        .iter()
+        .map(|p| (p.param, p.speed_m_s))
+        .collect();
     let (mut dh, mut df, mut nh, mut nf) = (0.0_f64, 0.0_f64, 0, 0);
     for (d, (uh, uf)) in angles.iter().zip(tracings(&case, &angles)) {
         if let (Some(a), Some(b)) = (uh, at(&hopf, *d)) {

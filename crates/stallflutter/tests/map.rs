@@ -141,6 +141,43 @@ fn flutter_boundary_closes_at_a_turning_point_in_root_angle() {
     assert!(passed);
     eprintln!("zero-Hopf at θ₀ = {theta_zh} °, U = {u_zh} m/s");
 
+    // The generalized Hopf point: one, on the upper branch between the turning point and the
+    // zero-Hopf point, where the criticality of the curve's own points changes: subcritical
+    // before it, supercritical after it (up to the zero-Hopf point, where l₁ has a pole).
+    let gh: Vec<(f64, f64)> = map
+        .special_points
+        .iter()
+        .filter(|s| s.kind == "generalized-hopf")
+        .map(|s| (s.param, s.speed_m_s))
+        .collect();
+    assert_eq!(gh.len(), 1, "{:?}", map.special_points);
+    let (theta_gh, u_gh) = gh[0];
+    eprintln!("generalized Hopf at θ₀ = {theta_gh} °, U = {u_gh} m/s");
+    assert!(u_gh > u_tp && u_gh < u_zh);
+    let tp_index = map
+        .hopf_curve
+        .windows(2)
+        .position(|w| w[1].param < w[0].param)
+        .unwrap();
+    for p in &map.hopf_curve[tp_index..] {
+        if p.speed_m_s > u_zh {
+            break;
+        }
+        let want = if p.speed_m_s < u_gh {
+            "subcritical"
+        } else {
+            "supercritical"
+        };
+        assert_eq!(p.criticality, want, "θ₀ = {}, U = {}", p.param, p.speed_m_s);
+    }
+    for p in &map.hopf_curve[..tp_index] {
+        assert_eq!(
+            p.criticality, "subcritical",
+            "lower branch θ₀ = {}",
+            p.param
+        );
+    }
+
     // The upper part between the turning point and the zero-Hopf point restabilises the
     // mode: it grows just below the curve's speed and decays just above it.
     let up = map
@@ -195,7 +232,12 @@ fn sweep_key(case: &Case, key: &str, value: f64, speeds: (f64, f64)) -> (f64, f6
 fn check_ends(case: &Case, key: &str, range: (f64, f64), speeds: (f64, f64)) {
     let map = flutter_map(case, &MapSettings::new(key, range, speeds)).unwrap();
     let (first, last) = (&map.hopf_curve[0], map.hopf_curve.last().unwrap());
-    assert!((last.param - range.1).abs() < 1e-12, "{}: {}", key, map.stop);
+    assert!(
+        (last.param - range.1).abs() < 1e-12,
+        "{}: {}",
+        key,
+        map.stop
+    );
     for (p, value) in [(first, range.0), (last, range.1)] {
         let (uf, ff) = sweep_key(case, key, value, speeds);
         assert!(
@@ -265,8 +307,7 @@ fn criticality_at_one_degree_agrees_with_the_hb_branch() {
     // dU/dA² from two small-amplitude points off the start (A < 0.2 mm, long before stall).
     let (a, b) = (&br.branch[1], &br.branch[3]);
     assert!(b.rms_midspan_mm < 0.2, "{} mm", b.rms_midspan_mm);
-    let slope =
-        (b.speed_m_s - a.speed_m_s) / (b.rms_midspan_mm.powi(2) - a.rms_midspan_mm.powi(2));
+    let slope = (b.speed_m_s - a.speed_m_s) / (b.rms_midspan_mm.powi(2) - a.rms_midspan_mm.powi(2));
     let uh = last.speed_m_s;
     let f = last.frequency_hz;
     let unstable_above = rest_growth(&case, 1.0, uh + 0.05, f) > 0.0;
@@ -307,9 +348,16 @@ fn check_folds(case: &Case) {
     for theta in [0.5, 1.0, 1.5] {
         let f = fold_map(case, &MapSettings::new(KEY, (0.0, theta), speeds)).unwrap();
         let (first, last) = (&f.points[0], f.points.last().unwrap());
-        assert!((last.param - theta).abs() < 1e-12, "θ₀ = {theta}: {}", f.stop);
+        assert!(
+            (last.param - theta).abs() < 1e-12,
+            "θ₀ = {theta}: {}",
+            f.stop
+        );
         let u = hb_fold(case, theta, speeds);
-        eprintln!("θ₀ = {theta}: fold curve {} m/s, branch {u} m/s", last.speed_m_s);
+        eprintln!(
+            "θ₀ = {theta}: fold curve {} m/s, branch {u} m/s",
+            last.speed_m_s
+        );
         assert!(
             (last.speed_m_s - u).abs() < 1e-6,
             "θ₀ = {theta}: fold curve {} m/s, branch {u} m/s",
@@ -317,7 +365,11 @@ fn check_folds(case: &Case) {
         );
         if theta == 0.5 {
             let u0 = hb_fold(case, 0.0, speeds);
-            assert!((first.speed_m_s - u0).abs() < 1e-6, "{} vs {u0}", first.speed_m_s);
+            assert!(
+                (first.speed_m_s - u0).abs() < 1e-6,
+                "{} vs {u0}",
+                first.speed_m_s
+            );
         }
     }
 }

@@ -10,33 +10,36 @@
 //! key overridden, exactly like `--set`; the last few models are cached because the
 //! continuation's differences in p₁ come back to the same values.
 //!
-//! Not here yet (see the issue): the fold curve of the LCO branch, the describing-function
-//! criticality and the CLI command. The first Lyapunov coefficient of the smooth model is
-//! reported, but at attached flow it carries only the structural nonlinearity: the stall's
-//! kink is not differentiable at A → 0.
+//! Along the Hopf curve: the criticality from l₁ ([`criticality`]), generalized Hopf points,
+//! the divergence (static fold) curve through the zero-Hopf point. [`fold_map`]: the fold
+//! curve of the classical LCO branch (spec §6.3a) by the fold system of `cycle_fold`, in
+//! segments across the non-smooth points of the stall's describing function. Not here yet
+//! (see the issue): the AFT fold curve and mode-crossing branch switching.
 
 use std::sync::Arc;
 
 use faer::reborrow::ReborrowMut;
-use faer::MatMut;
+use faer::{Mat, MatMut};
 use serde::Serialize;
 
 use crate::analysis::aft::WingHb;
+use crate::analysis::calibrate::apply;
+use crate::analysis::flutter::{self, FlutterSettings};
 use crate::analysis::harmonic_balance::{
     classical_hopf_start, trace_classical, ClassicalHb, ClassicalSettings, HbError,
 };
 use crate::analysis::lco;
-use crate::analysis::calibrate::apply;
-use crate::analysis::flutter::{self, FlutterSettings};
 use crate::analysis::statics;
 use crate::case::Case;
 use crate::model::{Model, Wing};
 use crate::nl::continuation::Problem;
 use crate::nl::{
-    fold_curve, hopf_curve_near, static_fold_curve, ContinuationSettings, FoldStart, CurveSettings, CurveStart, CurveStop, Edge, HbSystem,
-    NewtonSettings, Parameter, SecondParameter, SpecialPoint, StartDirection, Window,
+    fold_curve, hopf_curve_near, static_fold_curve, ContinuationSettings, CurveSettings,
+    CurveStart, CurveStop, Edge, FoldStart, HbSystem, NewtonSettings, Parameter, SecondParameter,
+    SpecialPoint, StartDirection, Window,
 };
 
+/// Settings of a map (issue 14): the key, its range, the speed window and the continuation.
 #[derive(Debug, Clone)]
 pub struct MapSettings {
     /// Dotted case key of p₁ (e.g. `environment.root_angle_deg`).
@@ -47,14 +50,21 @@ pub struct MapSettings {
     pub speeds: (f64, f64),
     /// Speed samples of the flutter sweep that finds the start (ascending inside `speeds`).
     pub sweep_points: usize,
+    /// Flutter sweep and static solver of the start.
     pub flutter: FlutterSettings,
-    /// Arclength step bounds (weighted metric: key and U scaled by their window sizes).
+    /// Initial arclength step (weighted metric: key and U scaled by their window sizes).
     pub ds: f64,
+    /// Largest arclength step.
     pub ds_max: f64,
+    /// Point budget of each curve.
     pub max_points: usize,
+    /// Step (in the balance's unknowns, ∞-norm) of the differences of the classical HB
+    /// Jacobian along the fold's null vector (fold curve only).
+    pub fold_derivative_step: f64,
 }
 
 impl MapSettings {
+    /// Defaults for `key` over `range` (case units) and `speeds` (m/s).
     pub fn new(key: &str, range: (f64, f64), speeds: (f64, f64)) -> Self {
         MapSettings {
             key: key.to_string(),
@@ -68,14 +78,19 @@ impl MapSettings {
             ds: 0.02,
             ds_max: 0.05,
             max_points: 400,
+            fold_derivative_step: 1e-5,
         }
     }
 }
 
+/// One point of the Hopf (flutter) curve.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapHopfPoint {
+    /// The key's value (case units).
     pub param: f64,
+    /// Flutter speed (m/s).
     pub speed_m_s: f64,
+    /// Flutter frequency (Hz).
     pub frequency_hz: f64,
     /// The flutter mode the curve follows (named by the sweep at its start, e.g. "torsion-1";
     /// the curve is continued in that eigenpair, so the name holds along it).
@@ -100,6 +115,7 @@ pub struct MapDivergencePoint {
     pub speed_m_s: f64,
 }
 
+/// A special point of one of the map's curves.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapSpecialPoint {
     /// Of the Hopf curve: "generalized-hopf", "l1-sign-jump" (l₁ changes sign by a jump,
@@ -107,10 +123,13 @@ pub struct MapSpecialPoint {
     /// "turning-point-param" (the curve turns back in the key: beyond it this mode does not
     /// flutter), "turning-point-speed", "zero-hopf" (the static equilibrium folds: beyond it
     /// the curve is the flutter condition of the other, unphysical sheet of equilibria),
-    /// "window-exit". Of the fold curve ([`map`]): "cusp", and the same turning points and
+    /// "window-exit". Of the fold curve ([`map`]): "cusp", "fold-nonsmooth" (the curve was
+    /// restarted past a non-smooth point, [`fold_map`]), and the same turning points and
     /// exit prefixed "fold-"; of the divergence curve, prefixed "divergence-".
     pub kind: String,
+    /// The key's value (case units).
     pub param: f64,
+    /// Airspeed (m/s).
     pub speed_m_s: f64,
     /// Window exits: the edge ("param-min", "param-max", "speed-min", "speed-max") and the
     /// unit direction (d param, dU) in which the curve leaves (plain units).
@@ -120,10 +139,14 @@ pub struct MapSpecialPoint {
     pub direction: Option<[f64; 2]>,
 }
 
+/// The map: the curves in (key, U), their special points and why they ended.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapResult {
+    /// The dotted case key of the first parameter.
     pub key: String,
+    /// The Hopf (flutter) curve from the sweep's flutter point at the low end of the range.
     pub hopf_curve: Vec<MapHopfPoint>,
+    /// Special points of all curves (the fold and divergence curves' prefixed).
     pub special_points: Vec<MapSpecialPoint>,
     /// Why the curve ended.
     pub stop: String,
@@ -137,6 +160,7 @@ pub struct MapResult {
     pub fold_stop: Option<String>,
 }
 
+/// Why a map could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum MapError {
     #[error("map settings: {0}")]
@@ -161,6 +185,17 @@ pub enum MapError {
     #[error("classical LCO branch for the fold curve: {0}")]
     Hb(#[from] HbError),
 }
+
+/// A sign change of l₁ whose bisection ends below this fraction of the curve's median |l₁|
+/// is reported as a generalized Hopf point (see [`flutter_map`]).
+const GH_FRACTION: f64 = 1e-3;
+
+/// Points of one fold-curve segment (see [`fold_map`]).
+const SEGMENT_POINTS: usize = 60;
+/// The jump in the key past a non-smooth point of the fold curve, as a fraction of the range.
+const NONSMOOTH_JUMP: f64 = 2e-3;
+/// Restarts from the one-parameter branch past a non-smooth point, each twice as far.
+const RESTARTS: usize = 5;
 
 /// Models for the last few key values.
 const CACHE: usize = 4;
@@ -362,7 +397,35 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
             state: p.y.clone(),
         })
         .collect();
-    let mut special_points: Vec<MapSpecialPoint> = curve.special.iter().map(special_point).collect();
+    // The median |l₁| along the curve: the yardstick of "l₁ is zero here" (module docs).
+    let mut sizes: Vec<f64> = curve
+        .points
+        .iter()
+        .filter_map(|p| p.l1.as_ref().ok().map(|v| v.abs()))
+        .collect();
+    sizes.sort_by(f64::total_cmp);
+    let typical = sizes.get(sizes.len() / 2).copied().unwrap_or(0.0);
+    let mut special_points: Vec<MapSpecialPoint> = curve
+        .special
+        .iter()
+        .map(|sp| {
+            let mut out = special_point(sp);
+            // The generic refinement asks |l₁| ≤ 1e-6 of the bracket's ends; l₁ of the wing
+            // comes from third differences of J and its bisection ends in their noise. A zero
+            // with |l₁| below GH_FRACTION of the curve's typical |l₁| is a generalized Hopf
+            // point; a sign change that stays large (through a pole at a zero-Hopf point, or
+            // across a stall breakpoint) is a jump.
+            if let SpecialPoint::GeneralizedHopf {
+                refined: false, l1, ..
+            } = sp
+            {
+                if l1.abs() <= GH_FRACTION * typical {
+                    out.kind = "generalized-hopf".to_string();
+                }
+            }
+            out
+        })
+        .collect();
     let stop = stop_text(&curve.stop, settings);
     // The divergence (static fold) curve passes through the zero-Hopf point: started there
     // from the nearest point of the Hopf curve, both ways.
@@ -628,14 +691,17 @@ impl Problem for ClassicalFamily {
     }
 }
 
-/// The fold curve of the classical LCO branch in (key, U) (issue 14, `cycle_fold` on the
-/// balance of spec §6.3a), started from the first genuine fold of the one-parameter branch at
-/// the low end of the key's range, with cusps, turning points and the window exit.
-pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
-    check_settings(settings)?;
-    let (k0, _) = settings.range;
+/// The first genuine fold of the one-parameter classical branch at key value `value`: the
+/// balance (at that value), the Hopf frequency (Hz), the fold's unknowns and its speed;
+/// `None` when the branch has no fold in the window.
+#[allow(clippy::type_complexity)]
+fn branch_fold(
+    case: &Case,
+    settings: &MapSettings,
+    value: f64,
+) -> Result<Option<(ClassicalHb, f64, Vec<f64>, f64)>, MapError> {
     let (u0, u1) = settings.speeds;
-    let start_case = key_value(case, &settings.key, k0)?;
+    let start_case = key_value(case, &settings.key, value)?;
     let wing = Arc::new(Wing::new(&start_case).map_err(flutter::FlutterError::from)?);
     let speeds: Vec<f64> = (0..settings.sweep_points)
         .map(|i| u0 + (u1 - u0) * i as f64 / (settings.sweep_points - 1) as f64)
@@ -649,12 +715,21 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
     let traced = trace_classical(&mut hb, hopf.frequency_hz, start, &cs, false)?;
     let along: Vec<f64> = traced.points.iter().map(|p| p.1).collect();
     let departure = lco::departure_index(&along, lco::VERTICAL_SEGMENT_RELATIVE * hopf.speed_m_s);
-    let Some((_, x, uf)) = traced
+    Ok(traced
         .folds
         .iter()
         .find(|(after, _, _)| lco::is_genuine_fold(*after, departure))
-        .cloned()
-    else {
+        .map(|(_, x, u)| (hb.clone(), hopf.frequency_hz, x.clone(), *u)))
+}
+
+/// The fold curve of the classical LCO branch in (key, U) (issue 14, `cycle_fold` on the
+/// balance of spec §6.3a), started from the first genuine fold of the one-parameter branch at
+/// the low end of the key's range, with cusps, turning points and the window exit.
+pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
+    check_settings(settings)?;
+    let (k0, _) = settings.range;
+    let (u0, u1) = settings.speeds;
+    let Some((mut hb, hopf_hz, x, uf)) = branch_fold(case, settings, k0)? else {
         return Ok(MapFoldCurve {
             points: Vec::new(),
             special_points: Vec::new(),
@@ -676,21 +751,153 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
     };
     // Unknown scales as the one-parameter branch's: modal displacements ~1 cm, ω ~ ω_F.
     let mut state_scale = vec![1e-2; 3 * n];
-    state_scale[2 * n + phi0] = 2.0 * std::f64::consts::PI * hopf.frequency_hz;
-    let curve_settings = CurveSettings {
+    state_scale[2 * n + phi0] = 2.0 * std::f64::consts::PI * hopf_hz;
+    let mut curve_settings = CurveSettings {
         state_scale,
-        derivative_step: 1e-5,
+        derivative_step: settings.fold_derivative_step,
         ..curve_settings(settings)
     };
-    let start = FoldStart {
+    // The fold rows R_x φ carry the round-off of the finite-difference R_x, which no Newton
+    // step removes: the corrector's tolerance is set above that floor, estimated as the change
+    // of R_x (row sums, φ has unit norm) when the difference step is doubled.
+    let dim = hb.dim();
+    let (mut j1, mut j2) = (Mat::<f64>::zeros(dim, dim), Mat::<f64>::zeros(dim, dim));
+    let mut ju = vec![0.0; dim];
+    hb.fd_jacobian(&x, uf, j1.as_mut(), &mut ju);
+    let mut coarse = hb.clone();
+    coarse.fd_step *= 2.0;
+    coarse.fd_jacobian(&x, uf, j2.as_mut(), &mut ju);
+    let floor = (0..dim)
+        .map(|r| {
+            (0..dim)
+                .map(|c| (j1[(r, c)] - j2[(r, c)]).abs())
+                .sum::<f64>()
+        })
+        .fold(0.0, f64::max);
+    let corrector = &mut curve_settings.continuation.corrector;
+    corrector.abs_tol = corrector.abs_tol.max(10.0 * floor);
+    let mut start = FoldStart {
         x,
         p1: k0,
         p2: uf,
         direction: StartDirection::IncreasingP,
     };
-    let curve = fold_curve(&mut family, &start, &curve_settings)?;
-    let points = curve
-        .points
+    // The stall's describing function is not smooth where a strip's peak α reaches the
+    // breakpoint, so the fold system's steps collapse there. The curve is traced in segments:
+    // a segment that stops making progress in the key is cut where it stalled and the next
+    // one starts a small jump further on (corrected onto the fold at that key value), the
+    // place reported as "fold-nonsmooth".
+    let (k0, k1) = settings.range;
+    let jump = NONSMOOTH_JUMP * (k1 - k0);
+    let segment_budget = SEGMENT_POINTS.min(settings.max_points);
+    let mut segment_settings = curve_settings.clone();
+    segment_settings.continuation.max_points = segment_budget;
+    let mut raw: Vec<crate::nl::FoldPoint> = Vec::new();
+    let mut special_points = Vec::new();
+    let stop = loop {
+        let curve = match fold_curve(&mut family, &start, &segment_settings) {
+            Ok(c) => c,
+            Err(e) if raw.is_empty() => return Err(e.into()),
+            // A restart from the last fold did not converge (past a corner of the branch the
+            // fold moves by more than the jump): restart from the one-parameter branch's own
+            // fold at that key value, further on each time.
+            Err(e) => {
+                let forward = matches!(start.direction, StartDirection::IncreasingP);
+                let last = raw.last().expect("checked non-empty").p1;
+                let mut found = None;
+                let mut step = jump;
+                for _ in 0..RESTARTS {
+                    step *= 2.0;
+                    let at = if forward { last + step } else { last - step };
+                    if at > k1 || at < k0 {
+                        break;
+                    }
+                    if let Ok(Some((_, _, x, u))) = branch_fold(case, settings, at) {
+                        found = Some((at, x, u));
+                        break;
+                    }
+                }
+                let Some((at, x, u)) = found else {
+                    break format!("no restart past {} = {}: {e}", settings.key, start.p1);
+                };
+                let restart = FoldStart {
+                    x,
+                    p1: at,
+                    p2: u,
+                    direction: start.direction.clone(),
+                };
+                match fold_curve(&mut family, &restart, &segment_settings) {
+                    Ok(c) => {
+                        start = restart;
+                        c
+                    }
+                    Err(e) => break format!("no restart past {} = {}: {e}", settings.key, at),
+                }
+            }
+        };
+        let done = matches!(curve.stop, CurveStop::LeftWindow { .. });
+        let mut pts = curve.points;
+        // Cut a stalled tail: the points after which the key moved less than a millionth of
+        // its range.
+        if !done {
+            let last_p = pts.last().map_or(start.p1, |p| p.p1);
+            let keep = pts
+                .iter()
+                .position(|p| (p.p1 - last_p).abs() < 1e-6 * (k1 - k0))
+                .map_or(pts.len(), |i| i + 1);
+            pts.truncate(keep.max(1));
+        }
+        special_points.extend(
+            curve
+                .special
+                .iter()
+                .filter(|sp| {
+                    let (p, _) = sp.parameters();
+                    done || pts
+                        .last()
+                        .is_none_or(|l| (p - start.p1) * (l.p1 - p) >= 0.0)
+                })
+                .map(special_point),
+        );
+        raw.extend(pts);
+        if done {
+            break stop_text(&curve.stop, settings);
+        }
+        if raw.len() >= settings.max_points {
+            break format!("point budget of {} used up", settings.max_points);
+        }
+        let last = raw.last().expect("a segment has its start point");
+        let forward = last.direction[0] >= 0.0;
+        let next = if forward {
+            last.p1 + jump
+        } else {
+            last.p1 - jump
+        };
+        if next > k1 || next < k0 {
+            break format!(
+                "stalled at {} = {} (non-smooth), within a jump of the window's edge",
+                settings.key, last.p1
+            );
+        }
+        special_points.push(MapSpecialPoint {
+            kind: "nonsmooth".to_string(),
+            param: last.p1,
+            speed_m_s: last.p2,
+            edge: None,
+            direction: None,
+        });
+        start = FoldStart {
+            x: last.x.clone(),
+            p1: next,
+            p2: last.p2,
+            direction: if forward {
+                StartDirection::IncreasingP
+            } else {
+                StartDirection::DecreasingP
+            },
+        };
+    };
+    let points = raw
         .iter()
         .map(|p| {
             let hp = hb.unpack(&p.x, p.p2);
@@ -704,8 +911,8 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
         .collect();
     Ok(MapFoldCurve {
         points,
-        special_points: curve.special.iter().map(special_point).collect(),
-        stop: stop_text(&curve.stop, settings),
+        special_points,
+        stop,
     })
 }
 
@@ -717,14 +924,15 @@ pub fn map(case: &Case, settings: &MapSettings) -> Result<MapResult, MapError> {
     match fold_map(case, settings) {
         Ok(f) => {
             r.fold_curve = f.points;
-            r.special_points.extend(f.special_points.into_iter().map(|mut sp| {
-                // The fold curve's own turning points and exit are told apart from the Hopf
-                // curve's by a prefix.
-                if sp.kind != "cusp" {
-                    sp.kind = format!("fold-{}", sp.kind);
-                }
-                sp
-            }));
+            r.special_points
+                .extend(f.special_points.into_iter().map(|mut sp| {
+                    // The fold curve's own turning points and exit are told apart from the Hopf
+                    // curve's by a prefix.
+                    if sp.kind != "cusp" {
+                        sp.kind = format!("fold-{}", sp.kind);
+                    }
+                    sp
+                }));
             r.fold_stop = Some(f.stop);
         }
         Err(e) => r.fold_stop = Some(format!("no fold curve: {e}")),
@@ -762,7 +970,11 @@ pub fn table(r: &MapResult) -> String {
     }
     let _ = writeln!(s, "stop: {}", r.stop);
     if !r.fold_curve.is_empty() {
-        let _ = writeln!(s, "Fold curve of the classical LCO branch in ({}, U):", r.key);
+        let _ = writeln!(
+            s,
+            "Fold curve of the classical LCO branch in ({}, U):",
+            r.key
+        );
         let _ = writeln!(
             s,
             "{:>14} {:>12} {:>12} {:>12}",

@@ -109,12 +109,8 @@ pub fn write_map(dir: &Path, r: &MapResult) -> Result<(), FigureError> {
         .collect();
     if !special.is_empty() {
         series.push(
-            Series::markers(
-                "special points",
-                special,
-                crate::output::Marker::Circle,
-            )
-            .with_color(Color::Rgb(0, 0, 0)),
+            Series::markers("special points", special, crate::output::Marker::Circle)
+                .with_color(Color::Rgb(0, 0, 0)),
         );
     }
     let f = figure(
