@@ -191,7 +191,9 @@ pub enum MapError {
 const GH_FRACTION: f64 = 1e-3;
 
 /// Points of one fold-curve segment (see [`fold_map`]).
-const SEGMENT_POINTS: usize = 60;
+const SEGMENT_POINTS: usize = 40;
+/// Segments of one fold curve.
+const MAX_SEGMENTS: usize = 200;
 /// The jump in the key past a non-smooth point of the fold curve, as a fraction of the range.
 const NONSMOOTH_JUMP: f64 = 2e-3;
 /// Restarts from the one-parameter branch past a non-smooth point, each twice as far.
@@ -794,6 +796,7 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
     segment_settings.continuation.max_points = segment_budget;
     let mut raw: Vec<crate::nl::FoldPoint> = Vec::new();
     let mut special_points = Vec::new();
+    let mut segments = 0usize;
     let stop = loop {
         let curve = match fold_curve(&mut family, &start, &segment_settings) {
             Ok(c) => c,
@@ -838,15 +841,28 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
         let done = matches!(curve.stop, CurveStop::LeftWindow { .. });
         let mut pts = curve.points;
         // Cut a stalled tail: the points after which the key moved less than a millionth of
-        // its range.
+        // its range. A segment that ran out of points while progressing is continued from
+        // its last point, without a jump.
+        let mut stalled = matches!(curve.stop, CurveStop::StepTooSmall { .. });
         if !done {
             let last_p = pts.last().map_or(start.p1, |p| p.p1);
             let keep = pts
                 .iter()
                 .position(|p| (p.p1 - last_p).abs() < 1e-6 * (k1 - k0))
-                .map_or(pts.len(), |i| i + 1);
-            pts.truncate(keep.max(1));
+                .map_or(pts.len(), |i| i + 1)
+                .max(1);
+            stalled |= keep < pts.len();
+            pts.truncate(keep);
         }
+        // A continuation from the last point starts with that point again.
+        if raw
+            .last()
+            .zip(pts.first())
+            .is_some_and(|(a, b)| a.p1 == b.p1 && a.p2 == b.p2)
+        {
+            pts.remove(0);
+        }
+        segments += 1;
         special_points.extend(
             curve
                 .special
@@ -863,11 +879,40 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
         if done {
             break stop_text(&curve.stop, settings);
         }
-        if raw.len() >= settings.max_points {
-            break format!("point budget of {} used up", settings.max_points);
+        if raw.len() >= settings.max_points || segments >= MAX_SEGMENTS {
+            break format!(
+                "point budget of {} used up ({segments} segments)",
+                settings.max_points
+            );
         }
         let last = raw.last().expect("a segment has its start point");
-        let forward = last.direction[0] >= 0.0;
+        // Onward in the direction the segment made progress (at a stall the tangent itself
+        // may have flipped, and a restart along it would retrace the curve).
+        let forward = if last.p1 != start.p1 {
+            last.p1 > start.p1
+        } else {
+            matches!(start.direction, StartDirection::IncreasingP)
+        };
+        if !stalled {
+            // A hundredth of a jump on: the corrector at fixed key value needs a point that
+            // is not already a solution to the working precision.
+            let on = 1e-2 * jump;
+            start = FoldStart {
+                x: last.x.clone(),
+                p1: if forward {
+                    (last.p1 + on).min(k1)
+                } else {
+                    (last.p1 - on).max(k0)
+                },
+                p2: last.p2,
+                direction: if forward {
+                    StartDirection::IncreasingP
+                } else {
+                    StartDirection::DecreasingP
+                },
+            };
+            continue;
+        }
         let next = if forward {
             last.p1 + jump
         } else {
