@@ -134,8 +134,9 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Flutter (Hopf) curve in the plane of a case key and the airspeed: turning points,
-    /// zero-Hopf points, where the curve leaves the window (issue 14).
+    /// Flutter (Hopf) curve in the plane of a case key and the airspeed with its criticality,
+    /// and the fold curve of the classical LCO branch: turning points, zero-Hopf points,
+    /// cusps, where the curves leave the window (issue 14).
     Map {
         /// Dotted case key of the second parameter, e.g. environment.root_angle_deg.
         #[arg(long, value_name = "KEY")]
@@ -143,13 +144,13 @@ enum Command {
         /// Range A:B of the key's value (case units); the curve starts at A.
         #[arg(long, value_name = "A:B")]
         range: String,
-        /// Airspeed window A:B (m/s) [default: the case's `analysis.hb_speeds`, else about
-        /// the flutter speed found by a search].
+        /// Airspeed window A:B (m/s) [default: the range of the case's
+        /// `analysis.flutter_speeds`, else about the flutter speed found by a search].
         #[arg(long, value_name = "A:B")]
         speeds: Option<String>,
         #[arg(long)]
         json: bool,
-        /// Write map.json and map_hopf.csv into DIR.
+        /// Write map.json, map_hopf.csv, map_fold.csv and the plot map.png/map.svg into DIR.
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -435,17 +436,25 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
             let range = parse_pair("--range", &range)?;
             let speeds = match speeds {
                 Some(text) => parse_pair("--speeds", &text)?,
-                None => default_ranges(&nominal()?)?.hb_speeds,
+                // The flutter sweep's range: the map's curves (the upper branch of a closed
+                // flutter tongue, the divergence curve) lie beyond the LCO window.
+                None => {
+                    let r = default_ranges(&nominal()?)?;
+                    match (r.flutter_speeds.first(), r.flutter_speeds.last()) {
+                        (Some(&a), Some(&b)) if a < b => (a, b),
+                        _ => r.hb_speeds,
+                    }
+                }
             };
             let claimed = claim(out.as_deref())?;
-            let result = map::flutter_map(&case, &map::MapSettings::new(&param, range, speeds))?;
+            let result = map::map(&case, &map::MapSettings::new(&param, range, speeds))?;
             if json {
                 print_json(so, &result)?;
             } else {
                 write!(so, "{}", map::table(&result))?;
             }
             if let Some(dir) = out {
-                map::write(&dir, &result)?;
+                figures::write_map(&dir, &result)?;
             }
             finish(claimed)?;
         }
