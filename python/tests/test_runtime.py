@@ -98,7 +98,7 @@ def test_ctrl_c_stops_the_running_analysis_within_a_second(name):
     report = json.loads(line)
     # KeyboardInterrupt within a second of the signal, and the Rust side stopped: no CPU
     # spent after it by a thread left running (a running analysis keeps at least one core
-    # busy: ~1 s of CPU in the second measured; before issue 12's cancel flag it did).
+    # busy: ~1 s of CPU in the second measured; before the cancel flag it did).
     assert took < 1.0, (took, report)
     assert report["cpu_after_s"] < 0.1, report
     if name != "calibrate":  # its first candidates may not have finished in 1.5 s

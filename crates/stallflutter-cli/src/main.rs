@@ -136,7 +136,7 @@ enum Command {
     },
     /// Flutter (Hopf) curve in the plane of a case key and the airspeed with its criticality,
     /// and the fold curve of the classical LCO branch: turning points, zero-Hopf points,
-    /// cusps, where the curves leave the window (issue 14).
+    /// cusps, where the curves leave the window.
     Map {
         /// Dotted case key of the second parameter, e.g. environment.root_angle_deg.
         #[arg(long, value_name = "KEY")]
@@ -1004,7 +1004,7 @@ mod tests {
         })]
 
         /// Random `A:B:STEP` texts: a usage error, or finite ascending points from A to B in
-        /// steps of STEP, never more than 10⁶ + 1 (fuzz suite, issue 11).
+        /// steps of STEP, never more than 10⁶ + 1 (fuzz suite).
         #[test]
         fn random_ranges_are_points_or_usage_errors(
             parts in prop::collection::vec(

@@ -195,11 +195,11 @@ fn non_physical_speed_range_is_an_error_not_a_panic() {
         .args(["static", "--speeds", "10:5:1"])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2), "a usage error (issue 11 #22)");
+    assert_eq!(out.status.code(), Some(2), "a usage error");
     assert!(String::from_utf8_lossy(&out.stderr).contains("range"));
 }
 
-// ---------------------------------------------------------------- issue 11 regressions
+// ------------------------------------ regressions of the reliability probe's defects (dNN)
 
 fn run(args: &[&str]) -> (Option<i32>, String, String) {
     let out = bin().args(args).output().unwrap();

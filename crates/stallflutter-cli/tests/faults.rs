@@ -1,4 +1,4 @@
-//! Fault suite (issue 11, docs/reliability.md "Fault suite"): kill `march`, `march --ablation`,
+//! Fault suite (docs/reliability.md "Fault suite"): kill `march`, `march --ablation`,
 //! `hb`, `reproduce --quick` and `calibrate --quick` at random instants while they write into
 //! `--out`, run the same command again (with `--resume` where it applies; sometimes killed
 //! again), and check that the directory then equals an uninterrupted run's, file by file, or

@@ -1,4 +1,4 @@
-//! `--out` and `--resume` end to end: regression tests of issue 11 (named `dNN_…` after its
+//! `--out` and `--resume` end to end: regression tests (named `dNN_…` after its
 //! numbering), each the reported reproduction, which failed before the fix.
 
 use std::path::Path;

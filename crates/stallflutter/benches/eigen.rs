@@ -1,4 +1,4 @@
-//! The flutter sweep's eigen solve on a large model, dense against local (issue 11 #14):
+//! The flutter sweep's eigen solve on a large model, dense against local:
 //! one flutter speed (a sweep over 34–35.5 m/s by 0.5 with the lead-in from U = 0 and the
 //! refinement to 1e-4 m/s) on a 6/6/6-mode, 60-strip wing (336 states), and one speed's
 //! eigenpairs on a 12/12/12-mode, 100-strip wing (572 states). Compare the ratios within one

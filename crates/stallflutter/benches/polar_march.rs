@@ -1,4 +1,4 @@
-//! Cost of the stall kinks in time marching (issue 13): one run at 35.5 m/s on the built-in
+//! Cost of the stall kinks in time marching: one run at 35.5 m/s on the built-in
 //! wing from a torsion kick that stalls the outer strips twice per cycle, with the single
 //! breakpoint and with tabulated polars of 1, 5 and 20 segments past the stall angle.
 //!

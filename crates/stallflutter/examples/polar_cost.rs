@@ -1,4 +1,4 @@
-//! Cost of time marching with a tabulated polar (issue 13): accepted and rejected steps per
+//! Cost of time marching with a tabulated polar: accepted and rejected steps per
 //! simulated second at 35.5 m/s on the built-in case for the single-breakpoint code (0) and
 //! polars of 1, 5 and 20 stalled segments (the breakpoint's slopes, alternating ±2 % on 5 and
 //! 20 segments), at the default rtol and at 1e-8 (the reference for the error).

@@ -6,7 +6,7 @@
 //!
 //! Every run takes a [`Control`]: its cancel flag stops the run at the analysis' next check
 //! (a [`RunError`] for which [`RunError::is_cancelled`] holds) and its callback receives
-//! `(done, total, label)` progress (issue 12).
+//! `(done, total, label)` progress.
 
 use crate::analysis::modes::{modes_json, ModesJson};
 use crate::analysis::speeds;
@@ -79,7 +79,7 @@ pub enum RunError {
     /// A part of the reproduction failed ([`run_reproduce`]).
     #[error(transparent)]
     Reproduce(#[from] crate::analysis::reproduce::ReproduceError),
-    /// Stopped through its [`Control`]'s cancel flag (issue 12).
+    /// Stopped through its [`Control`]'s cancel flag.
     #[error("{0}")]
     Cancelled(#[from] Cancelled),
 }

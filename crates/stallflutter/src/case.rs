@@ -14,7 +14,7 @@ use toml::Value;
 pub const TANG_DOWELL_TOML: &str = include_str!("../cases/tang-dowell.toml");
 /// The reference LCO configuration (interim data, spec §4.4): an overlay on the built-in case.
 pub const TANG_DOWELL_REFERENCE_TOML: &str = include_str!("../cases/tang-dowell-reference.toml");
-/// The mechanism variant (issue 13): the literal stall model with a non-physical constant
+/// The mechanism variant: the literal stall model with a non-physical constant
 /// lead e0 in the e-term, an overlay on the built-in case.
 pub const TANG_DOWELL_MECHANISM_TOML: &str = include_str!("../cases/tang-dowell-mechanism.toml");
 /// The Goland wing, also shipped as `examples/goland.toml`.
@@ -241,7 +241,7 @@ pub enum DeficitMomentReference {
     ElasticAxis,
 }
 
-/// Where the e-term sits in the stall-state equation (spec §4.3, issue 13).
+/// Where the e-term sits in the stall-state equation (spec §4.3).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum EForm {
     /// Table 1 / spec §4.3: τ²C̈ + a τĊ + r C = −r [ΔC + e τ ΔC′ α̇].
@@ -260,7 +260,7 @@ impl EForm {
 }
 
 /// The angle of attack at which the static stall deficit ΔC(α), Γ(α) and the a, r, e laws are
-/// evaluated (spec §4.4, issue 13); the attached part always uses the α of
+/// evaluated (spec §4.4); the attached part always uses the α of
 /// `aero.angle_reference` (spec §4.1).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -281,7 +281,7 @@ impl AnglePoint {
     }
 }
 
-/// Separate stall-filter laws for the moment state C_M2 (spec §4.2–§4.3, issue 13): each a
+/// Separate stall-filter laws for the moment state C_M2 (spec §4.2–§4.3): each a
 /// function of the lift deficit ΔC_L as the lift's; a law left out is the lift's (Table 1
 /// shares them).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -404,7 +404,7 @@ impl Case {
         load(Some("tang-dowell-reference"), &[]).expect("the built-in case is valid")
     }
 
-    /// The mechanism variant of issue 13 (non-physical, labelled so in its `note`): the
+    /// The mechanism variant (non-physical, labelled so in its `note`): the
     /// literal stall model (deficit at c/4, no moment break) with a constant lead e0 = 4.
     pub fn tang_dowell_mechanism() -> Case {
         load(Some("tang-dowell-mechanism"), &[]).expect("the built-in case is valid")
@@ -1502,7 +1502,7 @@ fn validate_polar(c: &Case) -> Result<(), CaseError> {
 }
 
 /// Whether the stall deficit's α differs from the α of `aero.angle_reference` by a pitch-rate
-/// term (the deficit is evaluated at another chord point, issue 13).
+/// term (the deficit is evaluated at another chord point).
 pub fn stall_angle_moves(c: &Case) -> bool {
     match c.aero.stall.angle_point {
         AnglePoint::AngleReference => false,

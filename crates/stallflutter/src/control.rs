@@ -1,4 +1,4 @@
-//! Cancellation and progress of a long analysis (issue 12): a [`Control`] is handed to every
+//! Cancellation and progress of a long analysis: a [`Control`] is handed to every
 //! long analysis (flutter and static sweeps, the HB branch, march sweeps, calibration,
 //! reproduction, studies), which checks its cancel flag at natural points (per speed, per
 //! continuation step, per integrator step, per candidate, per point) and reports

@@ -311,7 +311,7 @@ fn esc(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
-/// The three readings side by side (issue 13): one column per reading, one row per number the
+/// The three readings side by side: one column per reading, one row per number the
 /// tool measured. "none" means the quantity does not exist (no fold, no LCO, no divergence).
 pub fn readings_table(readings: &[crate::analysis::reproduce::Reading]) -> String {
     use crate::analysis::reproduce::MarchSummary;

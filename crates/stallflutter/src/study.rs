@@ -79,7 +79,7 @@ pub enum StudyError {
     /// Writing the results failed.
     #[error(transparent)]
     Output(#[from] OutputError),
-    /// Stopped through its [`api::Control`] (issue 12): the points finished are in the
+    /// Stopped through its [`api::Control`]: the points finished are in the
     /// directory, the rest is computed by the next run.
     #[error("{0}")]
     Cancelled(#[from] api::Cancelled),

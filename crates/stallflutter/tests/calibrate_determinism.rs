@@ -1,4 +1,4 @@
-//! The calibration's result depends on the case and the settings only (issue 11): not on the
+//! The calibration's result depends on the case and the settings only: not on the
 //! number of threads, the order in which candidates finish, or an interruption and resume
 //! (docs/reliability.md, "Resuming").
 

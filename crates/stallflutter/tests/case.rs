@@ -172,7 +172,7 @@ fn goland_example_file_loads_as_shipped() {
     assert_eq!(c.modes.torsion, 3);
 }
 
-// ---------------------------------------------------------------- issue 11 regressions
+// ------------------------------------ regressions of the reliability probe's defects (dNN)
 
 fn write_case(dir: &tempfile::TempDir, file: &str, text: &str) -> String {
     let path = dir.path().join(file);

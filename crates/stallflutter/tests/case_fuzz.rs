@@ -1,4 +1,4 @@
-//! Fuzz/property suite of the case layer (issue 11): random case documents generated from the
+//! Fuzz/property suite of the case layer: random case documents generated from the
 //! schema (right and wrong types, out-of-range numbers, unknown keys, removed keys, nesting,
 //! `extends`) and random `--set` strings either load and round-trip through `case show`
 //! (show → load → show is a fixed point and the loaded case is equal), or give a `CaseError`

@@ -1,4 +1,4 @@
-//! Cancellation and progress of long analyses (issue 12): a cancel flag set while an
+//! Cancellation and progress of long analyses: a cancel flag set while an
 //! analysis runs stops it at its next check with a `Cancelled` error, and no work is
 //! reported after the check that saw it.
 
@@ -83,9 +83,11 @@ fn a_cancelled_hb_branch_stops_within_a_step_of_the_flag() {
 }
 
 #[test]
-fn a_march_sweep_cancelled_from_another_thread_returns_within_a_fraction_of_a_speed() {
-    // Each speed integrates 40 s of wing response (seconds of work): the flag is checked at
-    // every integrator step, so the sweep stops long before the speed is done.
+fn a_march_sweep_cancelled_inside_a_speed_stops_before_that_speed_ends() {
+    // Each speed integrates 40 s of wing response. The flag is set from the sweep's own
+    // progress once the first run has passed 1 s of simulated time, so the test does not
+    // depend on timing: the flag is checked at every integrator step, hence the first run
+    // must end cancelled (no run done), although 39 s of it remained.
     let flag = Arc::new(AtomicBool::new(false));
     let control = Control::with_flag(flag.clone());
     let args = api::MarchArgs {
@@ -94,28 +96,29 @@ fn a_march_sweep_cancelled_from_another_thread_returns_within_a_fraction_of_a_sp
         sample: 20.0,
         ..Default::default()
     };
-    let setter = {
-        let flag = flag.clone();
-        std::thread::spawn(move || {
-            std::thread::sleep(Duration::from_millis(300));
-            flag.store(true, Ordering::SeqCst);
-            Instant::now()
-        })
-    };
+    let reports: Mutex<Vec<(usize, f64)>> = Mutex::new(Vec::new());
     let e = api::run_march(
         &Case::tang_dowell(),
         &args,
         None,
         false,
-        &|_, _| {},
+        &|_, p| {
+            reports.lock().unwrap().push((p.done, p.time));
+            if p.time > 1.0 {
+                flag.store(true, Ordering::SeqCst);
+            }
+        },
         &control,
     )
     .unwrap_err();
-    let returned = Instant::now();
-    let set = setter.join().unwrap();
     assert!(e.is_cancelled(), "{e}");
-    let latency = returned.saturating_duration_since(set);
-    assert!(latency < Duration::from_millis(200), "{latency:?}");
+    let reports = reports.into_inner().unwrap();
+    assert!(reports.iter().any(|r| r.1 > 1.0), "{reports:?}");
+    assert!(
+        reports.iter().all(|r| r.0 == 0),
+        "a run completed: {reports:?}"
+    );
+    assert!(reports.iter().all(|r| r.1 < 39.0), "{reports:?}");
 }
 
 #[test]

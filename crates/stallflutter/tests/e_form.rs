@@ -1,4 +1,4 @@
-//! The e-term form `aero.stall.e_form` (issue 13): Table 1's −r [ΔC + e τΔC′α̇] and
+//! The e-term form `aero.stall.e_form`: Table 1's −r [ΔC + e τΔC′α̇] and
 //! Tran–Petot's −[r ΔC + e τΔC′α̇]. The strip equations against the second-order stall
 //! equation integrated directly, the frequency-domain response against the time domain, the
 //! forms against each other where they coincide (r ≡ 1), the Jacobian against finite

@@ -1,4 +1,4 @@
-//! Bounded eigen solves (issue 11 #13): faer's multishift QR spun for ever on the Goland wing
+//! Bounded eigen solves: faer's multishift QR spun for ever on the Goland wing
 //! in vacuum; the flutter analysis now uses a solve with a bound on its work.
 
 use faer::{c64, Mat};

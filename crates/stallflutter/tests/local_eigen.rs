@@ -1,5 +1,5 @@
 //! The local (shift-invert Arnoldi on the strip-block structure) eigen solve of the flutter
-//! sweep (issue 11 #14) against the dense bounded solve.
+//! sweep against the dense bounded solve.
 
 use faer::c64;
 use stallflutter::analysis::block_eigen::{self, BlockJacobian};

@@ -1,4 +1,4 @@
-//! The flutter map (issue 14) against the one-parameter flutter analysis: where the Hopf
+//! The flutter map against the one-parameter flutter analysis: where the Hopf
 //! curve in (root angle, U) lands on the edge θ₀ = θ, its speed and frequency must be those
 //! that the flutter sweep with bisection finds at θ₀ = θ independently.
 
@@ -375,8 +375,7 @@ fn check_folds(case: &Case, angles: &[f64]) {
 }
 
 /// On `tang-dowell` the fold curve continued from θ₀ = 0 turns back in θ₀ between 1° and
-/// 1.5° (it leaves through θ₀ = 0), so 1.5° is not reached from 0: not checked here (issue 14,
-/// open).
+/// 1.5° (it leaves through θ₀ = 0), so 1.5° is not reached from 0: not checked here (open).
 #[test]
 fn fold_curve_meets_the_folds_of_the_hb_branches() {
     check_folds(&Case::tang_dowell(), &[0.5, 1.0]);

@@ -1,4 +1,4 @@
-//! Tabulated static polars (issue 13): the deficit against the table written out here, its
+//! Tabulated static polars: the deficit against the table written out here, its
 //! ramps against its evaluation, Γ against quadrature, the strip Jacobian against finite
 //! differences, the describing functions against Fourier quadrature, a polar that encodes
 //! the single breakpoint against the single-breakpoint code (classical HB and time marching),

@@ -1,4 +1,4 @@
-//! Regression tests of issue 11 for sweeps, time marching and output directories, one or more
+//! Regression tests for sweeps, time marching and output directories, one or more
 //! per defect (named `dNN_…` after the issue's numbering). Each reproduces the reported
 //! defect and failed before its fix.
 

@@ -16,7 +16,7 @@ fn quick_reproduction_writes_a_complete_report() {
         &|_| {},
     )
     .unwrap();
-    // The three readings of issue 13, against independent statements: the literal model's HB
+    // The three readings, against independent statements: the literal model's HB
     // branch has no fold and no stable part (spec §4.4, independent implementation); the
     // mechanism variant's fold is the identification study's 33.11 m/s (an experimental build,
     // shared/notes/stall_identification.md) and its structure alone gives no LCO (the paper).

@@ -1,5 +1,5 @@
 //! Separate moment stall dynamics (`aero.stall.moment.{a, sqrt_r, e}`) and the stall-angle
-//! point (`aero.stall.angle_point`), issue 13. Checked against: the shared-dynamics code where
+//! point (`aero.stall.angle_point`). Checked against: the shared-dynamics code where
 //! the two coincide (to the bit), a case whose *lift* state carries the laws given to the
 //! moment (the moment state must reproduce it), the default code evaluated at the angle the
 //! chord point sees (α + d φ̇/U, spec §4.1, written out here), finite differences, and the
@@ -423,7 +423,7 @@ fn moment_dynamics_and_angle_point_are_checked_case_keys() {
     .unwrap();
 }
 
-/// The calibration's optional stall-dynamics candidates (issue 13) apply as `--set` would, and
+/// The calibration's optional stall-dynamics candidates apply as `--set` would, and
 /// the one physical rule flags exactly the leads: Table 1's e = −0.6 ΔC_L² is a lag, so a
 /// positive constant e0 (lift or moment) is not defensible. The built-in mechanism case is
 /// labelled and flagged.

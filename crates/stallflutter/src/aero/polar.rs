@@ -1,4 +1,4 @@
-//! Tabulated static polars (issue 13): the stall deficit ΔC_z(α) = a_0z α − C_zs(α) of spec
+//! Tabulated static polars: the stall deficit ΔC_z(α) = a_0z α − C_zs(α) of spec
 //! §4.3 taken from a table of (α, C_L, C_M) instead of the single breakpoint of §4.4, and the
 //! readers of the two file formats (a CSV `alpha_deg,cl,cm` and an OpenFAST AeroDyn airfoil
 //! `.dat` table).

@@ -211,7 +211,7 @@ pub struct AftSettings {
     /// Label every point by Floquet multipliers (spec §6.4); `false` leaves `stable` false and
     /// the multiplier fields NaN.
     pub floquet_labels: bool,
-    /// Cancel flag and progress of the run (issue 12): the Hopf search per speed, the
+    /// Cancel flag and progress of the run: the Hopf search per speed, the
     /// continuation per point; not a numerical setting, so not serialised.
     #[serde(skip)]
     pub control: crate::control::Control,

@@ -21,7 +21,7 @@ pub struct FlutterSettings {
     pub tol: f64,
     /// |Re λ| ≤ neutral · |λ| counts as neutral (spec §6.2).
     pub neutral: f64,
-    /// Cancel flag and progress (`"flutter"`, per speed) of the sweep (issue 12); not a
+    /// Cancel flag and progress (`"flutter"`, per speed) of the sweep; not a
     /// numerical setting, so not serialised.
     #[serde(skip)]
     pub control: Control,
@@ -192,7 +192,7 @@ pub enum FlutterError {
     /// The speeds are not ascending and positive.
     #[error("flutter sweep needs ascending positive speeds")]
     Speeds,
-    /// Stopped through its [`Control`] (issue 12).
+    /// Stopped through its [`Control`].
     #[error("{0}")]
     Cancelled(#[from] Cancelled),
 }
@@ -283,7 +283,7 @@ pub enum EigenFailure {
 /// Eigenvalues and eigenvectors (one column per value) of a real square matrix, with a bound
 /// on the work. faer's multishift QR with aggressive early deflation (used from n = 75 on)
 /// has loops without an iteration bound and was seen to spin for ever on a matrix with many
-/// exactly repeated, decoupled eigenvalues (Goland wing in vacuum, issue 11 #13); its
+/// exactly repeated, decoupled eigenvalues (Goland wing in vacuum); its
 /// single-shift QR (`lahqr`, forced here by the blocking threshold) stops after 30·max(10, n)
 /// sweeps with an error, and costs 1.0× (n < 75, the same code) to about 1.5× (n ≈ 1000) as
 /// much. If it does not converge, the solve is retried once on the balanced matrix D⁻¹JD

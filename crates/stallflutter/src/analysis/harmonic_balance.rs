@@ -607,7 +607,7 @@ pub struct ClassicalSettings {
     pub flutter_speeds: Option<Vec<f64>>,
     /// The branch stops (cleanly, reported) beyond this tip twist amplitude (rad).
     pub max_tip_twist: f64,
-    /// Cancel flag and progress of the run (issue 12): the Hopf search per speed, the
+    /// Cancel flag and progress of the run: the Hopf search per speed, the
     /// continuation per point; not a numerical setting, so not serialised.
     #[serde(skip)]
     pub control: crate::control::Control,

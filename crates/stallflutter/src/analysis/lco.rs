@@ -467,7 +467,7 @@ pub struct TraceSettings {
     pub max_tip_twist: f64,
     /// Label every point by its Floquet multipliers; `false` describes the points only.
     pub labels: bool,
-    /// Cancel flag and progress (`"hb"`, per point, of at most the point limit) (issue 12).
+    /// Cancel flag and progress (`"hb"`, per point, of at most the point limit).
     /// A cancelled trace ends at its next step and skips the labels not yet started; the
     /// caller turns that into its `Cancelled` error ([`crate::control::Control::check`]).
     pub control: crate::control::Control,

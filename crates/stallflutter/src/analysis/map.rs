@@ -1,5 +1,5 @@
 //! The flutter (Hopf) curve of the wing in the plane of a case key and the airspeed
-//! (issue 14): the linear flutter condition of spec §6.2 continued in two parameters with the
+//!: the linear flutter condition of spec §6.2 continued in two parameters with the
 //! generic two-parameter core of `stallflutter-nl`, so that the map says where the flutter
 //! speed goes as the key changes and where and in which direction the curve leaves the
 //! searched window (e.g. why no flutter is found above some root angle).
@@ -39,7 +39,7 @@ use crate::nl::{
     SpecialPoint, StartDirection, Window,
 };
 
-/// Settings of a map (issue 14): the key, its range, the speed window and the continuation.
+/// Settings of a map: the key, its range, the speed window and the continuation.
 #[derive(Debug, Clone)]
 pub struct MapSettings {
     /// Dotted case key of p₁ (e.g. `environment.root_angle_deg`).
@@ -573,7 +573,7 @@ fn stop_text(stop: &CurveStop, settings: &MapSettings) -> String {
     }
 }
 
-/// The criticality of a Hopf point from its first Lyapunov coefficient (spec §6.4, issue 14).
+/// The criticality of a Hopf point from its first Lyapunov coefficient (spec §6.4).
 ///
 /// For the stall nonlinearity it is also the describing-function criticality, the sign of
 /// the classical HB branch's dU/dA² at A → 0 taken with the side on which rest is unstable:
@@ -593,7 +593,7 @@ pub fn criticality(l1: Option<f64>) -> &'static str {
 
 // ------------------------------------------------------------- fold curve of the LCO branch
 
-/// One point of the fold curve of the classical LCO branch (issue 14): the speed at which the
+/// One point of the fold curve of the classical LCO branch: the speed at which the
 /// branch turns back in U at this key value, with the cycle there.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapFoldPoint {
@@ -741,7 +741,7 @@ fn branch_fold(
         .map(|(_, x, u)| (hb.clone(), hopf.frequency_hz, x.clone(), *u)))
 }
 
-/// The fold curve of the classical LCO branch in (key, U) (issue 14, `cycle_fold` on the
+/// The fold curve of the classical LCO branch in (key, U) (`cycle_fold` on the
 /// balance of spec §6.3a), started from the first genuine fold of the one-parameter branch at
 /// the low end of the key's range, with cusps, turning points and the window exit.
 pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {

@@ -3,8 +3,8 @@
 //! literal stall model beside the configured one, and a root-angle study (the hysteresis map
 //! the paper only mentions). Independent parts run in parallel.
 //!
-//! On the paper's wing, three readings of the stall model run side by side ([`Reading`],
-//! issue 13): the literal model (deficit at c/4), the case as given (the calibrated default
+//! On the paper's wing, three readings of the stall model run side by side ([`Reading`]):
+//! the literal model (deficit at c/4), the case as given (the calibrated default
 //! for `tang-dowell`) and the non-physical mechanism variant (`tang-dowell-mechanism`), each
 //! with its flutter point, classical HB branch, time-marching sweep and ablation.
 //!
@@ -47,7 +47,7 @@ pub struct ReproduceSettings {
     pub literal_march: SweepSettings,
     /// Root angles (degrees) of the hysteresis map.
     pub root_angles: Vec<f64>,
-    /// Cancel flag and progress (`(parts done, parts, what finished)`) of the run (issue 12);
+    /// Cancel flag and progress (`(parts done, parts, what finished)`) of the run;
     /// not a numerical setting, so not serialised.
     #[serde(skip)]
     pub control: Control,
@@ -250,12 +250,12 @@ pub struct Reproduction {
     pub literal: Option<LiteralModel>,
     /// Flutter speed, fold and band against root angle (the paper's wing only).
     pub root_angle: Vec<RootAnglePoint>,
-    /// The three readings of the stall model on the paper's wing (issue 13); empty on other
+    /// The three readings of the stall model on the paper's wing; empty on other
     /// wings or when the ablation does not apply.
     pub readings: Vec<Reading>,
 }
 
-/// Which reading of the paper's stall model (issue 13).
+/// Which reading of the paper's stall model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ReadingKind {
@@ -362,7 +362,7 @@ impl MarchSummary {
     }
 }
 
-/// The mechanism variant of `case` (issue 13): its damping and `[aero.stall]` replaced by the
+/// The mechanism variant of `case`: its damping and `[aero.stall]` replaced by the
 /// built-in `tang-dowell-mechanism`'s, with that case's `note` (non-physical).
 pub fn mechanism(case: &Case) -> Case {
     let m = Case::tang_dowell_mechanism();
@@ -503,7 +503,7 @@ pub enum ReproduceError {
     /// The default speed ranges of a case without them.
     #[error("default speed ranges: {0}")]
     Speeds(#[from] SpeedsError),
-    /// Stopped through its [`Control`] (issue 12).
+    /// Stopped through its [`Control`].
     #[error("{0}")]
     Cancelled(#[from] Cancelled),
     /// The run's records could not be read or written, or belong to another run.

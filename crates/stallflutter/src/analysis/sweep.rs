@@ -142,7 +142,7 @@ pub enum SweepError {
     /// A time history's duration (s) that is not positive and finite.
     #[error("the duration of a time history must be positive and finite, not {0} s")]
     Duration(f64),
-    /// Stopped through its [`Control`] (issue 12).
+    /// Stopped through its [`Control`].
     #[error("{0}")]
     Cancelled(#[from] Cancelled),
 }

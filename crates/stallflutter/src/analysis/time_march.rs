@@ -192,7 +192,7 @@ pub enum MarchError {
         /// The integrator's error.
         source: OdeError,
     },
-    /// Stopped through its [`crate::control::Control`] (issue 12).
+    /// Stopped through its [`crate::control::Control`].
     #[error("{0}")]
     Cancelled(#[from] crate::control::Cancelled),
 }

@@ -1,4 +1,4 @@
-//! The two-parameter map (issue 14): its CSV/JSON files and the plot of the Hopf, fold and
+//! The two-parameter map: its CSV/JSON files and the plot of the Hopf, fold and
 //! divergence curves in (key, U) with the coexistence region shaded.
 
 use std::path::Path;

@@ -4,7 +4,7 @@ use stallflutter::model::Model;
 
 /// Case overrides that exercise every branch of the strip Jacobian: a moment break with the
 /// literal deficit, the cubic structure with the elastic-axis angle, the lag states, and the
-/// moment's own stall laws with the deficit at the three-quarter chord (θ̇ columns, issue 13).
+/// moment's own stall laws with the deficit at the three-quarter chord (θ̇ columns).
 pub const JACOBIAN_VARIANTS: [&[&str]; 4] = [
     &[
         "aero.stall.moment_slope=0.7",

@@ -55,7 +55,7 @@ pub struct BranchSettings {
     pub max_tip_twist: f64,
     /// Speeds of the flutter sweep that finds the Hopf point (m/s, ascending).
     pub flutter_speeds: Vec<f64>,
-    /// The calibration's cancel flag (issue 12); not a setting of the measure.
+    /// The calibration's cancel flag; not a setting of the measure.
     #[serde(skip)]
     pub control: crate::control::Control,
 }
@@ -388,7 +388,7 @@ pub struct BoundedCheckSettings {
     pub settle_s: f64,
     pub sample_s: f64,
     pub rtol: f64,
-    /// The calibration's cancel flag (issue 12); not a setting of the check.
+    /// The calibration's cancel flag; not a setting of the check.
     #[serde(skip)]
     pub control: crate::control::Control,
 }

@@ -65,7 +65,7 @@ pub enum CalibrationError {
     Settings(String),
     #[error("no candidate could be evaluated; first failure: {0}")]
     NoCandidate(String),
-    /// Stopped through its [`crate::control::Control`] (issue 12).
+    /// Stopped through its [`crate::control::Control`].
     #[error("{0}")]
     Cancelled(#[from] crate::control::Cancelled),
     /// The candidate records could not be read or written, or do not belong to this run.
@@ -175,7 +175,7 @@ pub struct CalibrationSettings {
     pub tie_tolerance: f64,
     pub confirm: Option<ConfirmSettings>,
     /// Cancel flag and progress (`"calibrate"`, per evaluated candidate of the grid) of the
-    /// run (issue 12), checked before every candidate; not a setting of the fit, so not
+    /// run, checked before every candidate; not a setting of the fit, so not
     /// serialised.
     #[serde(skip)]
     pub control: crate::control::Control,
@@ -309,7 +309,7 @@ impl CalibrationSettings {
         s
     }
 
-    /// The default fit with the stall-dynamics candidates of issue 13 added as choices: a
+    /// The default fit with the stall-dynamics candidates added as choices: a
     /// constant lead e0 of the e-term (0, the study's 3.5 and 4; e2 = Table 1's −0.6) and the
     /// moment state's own e law (the lift's, or a moment lead e_M0 = 2). Every lead is a
     /// physical violation ([`objective::physical_violations`]): Table 1's e is a lag. Nine
@@ -322,12 +322,13 @@ impl CalibrationSettings {
                 "[3.5, -0.6]".into(),
                 "[4.0, -0.6]".into(),
             ],
-            why: "a constant lead e0 of the stall deficit (issue 13; non-physical, the mechanism variant takes 4: docs/calibration.md)".into(),
+            why: "a constant lead e0 of the stall deficit (non-physical, the mechanism variant takes 4: docs/calibration.md)".into(),
         });
         self.choices.push(Choice {
             key: "aero.stall.moment.e".into(),
             options: vec!["[0.0, -0.6]".into(), "[2.0, -0.6]".into()],
-            why: "the moment state's own e law (aero.stall.moment, issue 13): Table 1's, or a lead e_M0 = 2".into(),
+            why: "the moment state's own e law (aero.stall.moment): Table 1's, or a lead e_M0 = 2"
+                .into(),
         });
         self
     }

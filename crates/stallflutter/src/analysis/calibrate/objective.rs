@@ -255,7 +255,7 @@ pub fn physical_violations(case: &Case) -> Vec<String> {
             ));
         }
         // Table 1's e = −0.6 ΔC_L² is a lag of the deficit; a positive constant is a lead,
-        // which neither Table 1 nor dynamic-stall data support (issue 13).
+        // which neither Table 1 nor dynamic-stall data support.
         for (key, e0) in [
             ("aero.stall.e", s.e[0]),
             ("aero.stall.moment.e", s.moment.e.map_or(0.0, |e| e[0])),
