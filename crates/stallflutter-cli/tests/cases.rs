@@ -8,7 +8,13 @@ use serde_json::Value;
 use stallflutter::reference::case_reference;
 use std::process::Output;
 
-const CASES: [&str; 4] = ["tang-dowell", "tang-dowell-reference", "goland", "hale"];
+const CASES: [&str; 5] = [
+    "tang-dowell",
+    "tang-dowell-reference",
+    "tang-dowell-mechanism",
+    "goland",
+    "hale",
+];
 
 fn bin() -> Command {
     Command::cargo_bin("stallflutter").unwrap()

@@ -18,8 +18,8 @@ fn quick_reproduction_writes_a_complete_report() {
     .unwrap();
     // The three readings, against independent statements: the literal model's HB
     // branch has no fold and no stable part (spec §4.4, independent implementation); the
-    // mechanism variant's fold is the identification study's 33.11 m/s (an experimental build,
-    // shared/notes/stall_identification.md) and its structure alone gives no LCO (the paper).
+    // mechanism variant's fold is the identification study's 33.11 m/s (an experimental build;
+    // docs/calibration.md) and its structure alone gives no LCO (the paper).
     let kinds: Vec<ReadingKind> = r.readings.iter().map(|x| x.reading).collect();
     assert_eq!(
         kinds,

@@ -199,6 +199,7 @@ pub enum MapError {
     /// The wing's vector field (the AFT system) could not be built.
     #[error("AFT system: {0}")]
     Aft(#[from] crate::analysis::aft::AftError),
+    /// The classical LCO branch that starts the fold curve failed.
     #[error("classical LCO branch for the fold curve: {0}")]
     Hb(#[from] HbError),
 }
