@@ -40,8 +40,6 @@
 #![allow(clippy::needless_range_loop)]
 #![warn(missing_docs)]
 
-// Modules marked `allow(missing_docs)` are not documented item by item yet (their module docs
-// are); every other public item is, and the lint keeps it so.
 pub mod aero;
 pub mod analysis;
 pub mod api;
@@ -49,13 +47,11 @@ pub mod case;
 pub mod control;
 pub mod error;
 #[cfg(feature = "plots")]
-#[allow(missing_docs)]
 pub mod figures;
 pub mod model;
 pub mod output;
 pub mod reference;
 #[cfg(feature = "plots")]
-#[allow(missing_docs)]
 pub mod report;
 pub mod structure;
 pub mod study;

@@ -14,9 +14,13 @@ use std::path::Path;
 /// One row of the comparison with the paper.
 #[derive(Debug, Clone, Serialize)]
 pub struct Comparison {
+    /// What is compared, e.g. `linear flutter speed`.
     pub quantity: String,
+    /// The paper's value with its unit and where the paper states it.
     pub paper: String,
+    /// Our value with its unit, or `none` where our analysis found none.
     pub ours: String,
+    /// Ours minus the paper's, signed, with its unit (`—` where there is no value of ours).
     pub difference: String,
 }
 

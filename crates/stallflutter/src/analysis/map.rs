@@ -199,6 +199,8 @@ pub enum MapError {
     /// The wing's vector field (the AFT system) could not be built.
     #[error("AFT system: {0}")]
     Aft(#[from] crate::analysis::aft::AftError),
+    /// The harmonic-balance trace of the classical LCO branch (spec §6.3a), whose fold the fold
+    /// curve follows, failed.
     #[error("classical LCO branch for the fold curve: {0}")]
     Hb(#[from] HbError),
 }

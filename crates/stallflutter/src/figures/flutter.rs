@@ -7,6 +7,9 @@ use crate::output::{self, Series, Style};
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// The `flutter` summary for a person: the flutter speed U_F (m/s) and frequency (Hz) with its
+/// branch, the divergence speed U_D, the static fold if the sweep stopped there, and the speed
+/// range actually searched; then each branch's crossing points (spec §6, paper Figs. 5–6).
 pub fn flutter_table(r: &FlutterResult) -> String {
     let mut s = String::new();
     // The range actually searched: the sweep cannot pass a fold of the static branch.
@@ -67,6 +70,13 @@ struct FlutterRow {
     damping_ratio: f64,
 }
 
+/// Writes the eigenvalue sweep into `dir`: `flutter_vg.csv` (one row per branch point: speed m/s,
+/// frequency Hz, damping ratio), `flutter.json` (the whole result) and the V-g and V-f plots
+/// `flutter_vg` / `flutter_vf` (SVG and PNG).
+///
+/// # Errors
+/// [`FigureError::Dir`] if `dir` cannot be created, [`FigureError::Output`] if a file cannot be
+/// written.
 pub fn write_flutter(dir: &Path, r: &FlutterResult) -> Result<(), FigureError> {
     ensure_dir(dir)?;
     let rows: Vec<FlutterRow> = r

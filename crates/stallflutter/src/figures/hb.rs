@@ -9,6 +9,10 @@ use crate::output::{self, Series, Style};
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// The `hb` summary for a person: the method and number of harmonics H, the Hopf point (m/s, Hz),
+/// each fold of the LCO branch (speed m/s, mid-span RMS mm, frequency Hz), the band where a stable
+/// LCO coexists with the stable rest state, where the continuation stopped, then one row per
+/// branch point with its Floquet stability (spec §6, paper Fig. 3).
 pub fn hb_table(b: &LcoBranch) -> String {
     let mut s = String::new();
     let _ = writeln!(

@@ -11,6 +11,10 @@ use crate::output::{self, Marker, Series, Style};
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// The `march` table for a person: one row per marched speed, increasing then decreasing U, with
+/// mid-span RMS and mean (mm), RMS tip twist (°), frequency (Hz), peak angle of attack (°) and the
+/// response state; then the jump-up and jump-down speeds (m/s) of the hysteresis loop (spec §5,
+/// paper Fig. 4).
 pub fn march_table(r: &SweepResult) -> String {
     let mut s = String::new();
     let row = |s: &mut String, dir: &str, p: &MarchRecord| {
@@ -115,6 +119,13 @@ pub fn march_series(r: &SweepResult, prefix: &str) -> Vec<Series> {
     ]
 }
 
+/// Writes the time-marching sweep into `dir`: `march.csv` (one row per speed and direction),
+/// `march.json` (the result without the stored states) and the plot `fig4_time_marching`, with a
+/// vertical line at the linear flutter speed `flutter_speed` (m/s) when given.
+///
+/// # Errors
+/// [`FigureError::Dir`] if `dir` cannot be created, [`FigureError::Output`] if a file cannot be
+/// written.
 pub fn write_march(
     dir: &Path,
     case: &Case,
@@ -143,6 +154,9 @@ pub fn write_march(
     Ok(())
 }
 
+/// The ablation table for a person: per model configuration, the jump-up and jump-down speeds
+/// (m/s), the largest LCO RMS on the way up (mm), the hysteresis width, and the response state at
+/// each speed up / down (`.` rest, `L` LCO, `X` diverged, `d` decaying).
 pub fn ablation_table(rows: &[AblationRow]) -> String {
     let mut s = String::new();
     let fmt = |v: Option<f64>| {
@@ -197,6 +211,13 @@ pub fn ablation_table(rows: &[AblationRow]) -> String {
     s
 }
 
+/// Writes the ablation into `dir`: `ablation.json` (the rows without the stored states),
+/// `ablation.txt` ([`ablation_table`]) and the overlay plot `ablation`, with a vertical line at the
+/// linear flutter speed `flutter_speed` (m/s) when given.
+///
+/// # Errors
+/// [`FigureError::Dir`] if `dir` cannot be created, [`FigureError::Output`] if a file cannot be
+/// written.
 pub fn write_ablation(
     dir: &Path,
     rows: &[AblationRow],

@@ -28,18 +28,35 @@ use crate::output::{Figure, OutputError, Series, Style};
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// Why a figure, table or output file could not be produced.
+/// Why a command's table, CSV/JSON file or plot could not be produced.
 #[derive(Debug, thiserror::Error)]
 pub enum FigureError {
+    /// A CSV, JSON, SVG or PNG file could not be written (the path and the reason are inside).
+    /// A CSV, JSON, SVG or PNG file could not be written (the path and the reason are inside).
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// The natural-mode analysis behind a modes figure failed (spec §3).
+    /// The natural-mode analysis behind a modes figure failed (spec §3).
     #[error(transparent)]
     Modes(#[from] ModesError),
+    /// The wing model of one case of a sweep could not be built.
+    /// The wing model of one point of a sweep could not be built.
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
+    /// One case of a sweep (e.g. a root angle of the modes sweep) is invalid; names the key.
+    /// One point of a sweep (a root angle of the modes sweep) makes an invalid case; names the key.
     #[error(transparent)]
     Case(#[from] crate::case::CaseError),
+    /// The output directory could not be created.
+    /// The output directory could not be created.
     #[error("cannot create output directory `{path}`: {reason}")]
-    Dir { path: String, reason: String },
+    Dir {
+        /// The directory that could not be created.
+        path: String,
+        /// The operating system's reason.
+        reason: String,
+    },
 }
 
 fn ensure_dir(dir: &Path) -> Result<(), FigureError> {

@@ -10,6 +10,9 @@ use std::path::Path;
 
 pub use crate::analysis::modes::{modes_json, ModeJson, ModesJson};
 
+/// The `modes` table for a person: the gravity equilibrium (root angle θ0 in degrees, U = 0, in
+/// vacuo, the case's structural nonlinearity), its tip flap, chord and vertical displacement (m)
+/// and twist (°), then each mode's kind, frequency (Hz) and damping ratio (spec §3).
 pub fn modes_table(case: &Case, r: &ModesResult) -> String {
     let mut s = String::new();
     let _ = writeln!(
@@ -42,11 +45,16 @@ pub fn modes_table(case: &Case, r: &ModesResult) -> String {
     s
 }
 
+/// The natural modes at one root angle of [`modes_root_angle_sweep`] (spec §3).
 #[derive(Debug, Clone, Serialize)]
 pub struct ModesSweepPoint {
+    /// Root angle of attack θ0 of this point (degrees).
     pub root_angle_deg: f64,
+    /// Tip displacement and twist of the gravity equilibrium at this angle.
     pub tip: modes::TipDeflection,
+    /// Natural frequencies about that equilibrium, in vacuo, lowest first (Hz).
     pub frequencies_hz: Vec<f64>,
+    /// Which deformation dominates each mode, in the order of `frequencies_hz`.
     pub kinds: Vec<crate::structure::ModeKind>,
 }
 
@@ -80,12 +88,23 @@ pub fn modes_root_angle_sweep(
         .collect()
 }
 
+/// Writes `modes.json` ([`modes_json`]) into `dir`.
+///
+/// # Errors
+/// [`FigureError::Dir`] if `dir` cannot be created, [`FigureError::Output`] if the file cannot be
+/// written.
 pub fn write_modes(dir: &Path, r: &ModesResult) -> Result<(), FigureError> {
     ensure_dir(dir)?;
     output::write_json(dir.join("modes.json"), &modes_json(r))?;
     Ok(())
 }
 
+/// Writes the root-angle sweep into `dir`: `modes_root_angle.csv` and `.json` and the plots
+/// `modes_tip_deflection`, `modes_tip_twist` and `modes_frequencies` against θ0 (degrees).
+///
+/// # Errors
+/// [`FigureError::Dir`] if `dir` cannot be created, [`FigureError::Output`] if a file cannot be
+/// written.
 pub fn write_modes_sweep(dir: &Path, sweep: &[ModesSweepPoint]) -> Result<(), FigureError> {
     ensure_dir(dir)?;
     let nm = sweep

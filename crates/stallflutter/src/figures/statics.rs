@@ -9,6 +9,10 @@ use crate::reference;
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// The `static` table for a person: the static aeroelastic equilibrium at root angle θ0 (degrees),
+/// one row per speed (m/s) with the tip's vertical, flapwise and chordwise displacement (m), its
+/// twist (°), the root and tip angle of attack (°) and the number of stalled strips (spec §4,
+/// paper Fig. 2).
 pub fn static_table(r: &StaticResult) -> String {
     let mut s = String::new();
     let _ = writeln!(
@@ -105,6 +109,12 @@ impl From<&StaticPoint> for StaticRow {
     }
 }
 
+/// Writes the static branch into `dir`: `static.csv` (one row per speed), `static.json` and the
+/// plots `fig2a_tip_deflection` and `fig2b_tip_twist` against speed (m/s).
+///
+/// # Errors
+/// [`FigureError::Dir`] if `dir` cannot be created, [`FigureError::Output`] if a file cannot be
+/// written.
 pub fn write_static(dir: &Path, case: &Case, r: &StaticResult) -> Result<(), FigureError> {
     ensure_dir(dir)?;
     let rows: Vec<StaticRow> = r.points.iter().map(StaticRow::from).collect();
