@@ -1,10 +1,7 @@
 //! Analyses: each is a function of (model, settings) returning a typed result or error.
 
-// Modules marked `allow(missing_docs)` are not documented item by item yet (their module
-// docs are); the others are, and the crate's `missing_docs` lint keeps them so.
 pub mod aft;
 pub mod block_eigen;
-#[allow(missing_docs)]
 pub mod calibrate;
 pub mod flutter;
 pub mod harmonic_balance;

@@ -6,18 +6,29 @@ use super::*;
 /// Time-marching sweep of a candidate and its ablation (spec §6.5, §6.6).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Confirmation {
+    /// The candidate's overrides of the base case.
     pub settings: Settings,
+    /// Jump up of the full model's sweep (m/s), counting only sustained LCOs (peak |α| at or past
+    /// the stall angle).
     pub jump_up_m_s: Option<f64>,
+    /// Jump down of the full model's sweep (m/s), counting only sustained LCOs.
     pub jump_down_m_s: Option<f64>,
     /// Highest up-sweep speed with a bounded LCO before any divergence.
     pub bounded_to_m_s: Option<f64>,
+    /// Largest tip twist RMS of the full model's sustained LCOs, up and down (degrees).
     pub max_tip_twist_rms_deg: Option<f64>,
+    /// Largest peak |α| of the full model's sustained LCOs, up and down (degrees).
     pub max_peak_alpha_deg: Option<f64>,
+    /// Jump up with a linear structure, stall kept (m/s; spec §6.6), sustained LCOs only.
     pub stall_only_jump_up_m_s: Option<f64>,
+    /// Jump down with a linear structure, stall kept (m/s; spec §6.6), sustained LCOs only; a
+    /// sustained LCO below that configuration's U_F is the stall-alone hysteresis.
     pub stall_only_jump_down_m_s: Option<f64>,
     /// Any bounded LCO with the stall off.
     pub structural_only_lco: bool,
+    /// The targets scored on the sweep (jump speeds with σ one sweep step).
     pub residuals: Vec<Residual>,
+    /// The sweep of each ablation configuration, without the stored states.
     pub rows: Vec<sweep::AblationRow>,
 }
 

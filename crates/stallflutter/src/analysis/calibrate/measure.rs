@@ -13,10 +13,15 @@ const DEPARTURE_M_S: f64 = 1e-2;
 /// One point of an LCO branch as the calibration sees it.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct BranchSample {
+    /// Flight speed U (m/s).
     pub speed_m_s: f64,
+    /// RMS of the mid-span flapwise displacement over a period (mm).
     pub rms_midspan_mm: f64,
+    /// Frequency of the cycle (Hz).
     pub frequency_hz: f64,
+    /// RMS of the tip twist over a period (degrees).
     pub rms_tip_twist_deg: f64,
+    /// Largest |α| over the strips and the period (degrees).
     pub peak_alpha_deg: f64,
     /// Stability from the branch geometry: the cycle born at a Hopf point where the rest state
     /// loses stability is stable when it leaves towards higher speeds and unstable when it
@@ -30,13 +35,18 @@ pub struct BranchSample {
 /// An LCO branch of the classical HB (spec §6.3a) without Floquet labels on every point.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct BranchSummary {
+    /// Speed of the Hopf point where the branch starts, the linear flutter speed U_F (m/s;
+    /// spec §6.2).
     pub hopf_speed_m_s: f64,
+    /// Frequency at the Hopf point (Hz).
     pub hopf_frequency_hz: f64,
     /// The branch first leaves the Hopf point towards lower speeds.
     pub subcritical: bool,
     /// Speeds of the folds, in order along the branch.
     pub fold_speeds_m_s: Vec<f64>,
+    /// The branch points, in order along the branch.
     pub samples: Vec<BranchSample>,
+    /// Why the continuation stopped, as text.
     pub stop: String,
 }
 
@@ -47,9 +57,11 @@ pub struct BranchSettings {
     pub speed_range: [f64; 2],
     /// Largest arclength step of the continuation.
     pub ds_max: f64,
+    /// Largest number of accepted continuation points, the start included.
     pub max_points: usize,
     /// RK4 steps per period of the monodromy integration (spec §6.4).
     pub floquet_steps: usize,
+    /// Tolerance of the monodromy integration (spec §6.4).
     pub floquet_tolerance: f64,
     /// Tip twist amplitude (rad) beyond which the branch is not followed.
     pub max_tip_twist: f64,
@@ -97,8 +109,11 @@ impl BranchSettings {
 
 /// The branch with its continuation unknowns, for later Floquet labels.
 pub struct MeasuredBranch {
+    /// The branch as measured.
     pub summary: BranchSummary,
+    /// The classical HB problem the branch solves, to unpack its states.
     pub hb: ClassicalHb,
+    /// Continuation unknowns of each branch point, in the order of `summary.samples`.
     pub states: Vec<Vec<f64>>,
 }
 
@@ -182,9 +197,13 @@ impl MeasuredBranch {
 /// What the objective reads off one LCO branch.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct BranchMeasures {
+    /// Speed of the Hopf point, U_F (m/s).
     pub hopf_speed_m_s: f64,
+    /// Frequency at the Hopf point (Hz).
     pub hopf_frequency_hz: f64,
+    /// The branch first leaves the Hopf point towards lower speeds.
     pub subcritical: bool,
+    /// Speeds of the folds, in order along the branch (m/s).
     pub fold_speeds_m_s: Vec<f64>,
     /// Speeds below the Hopf speed where a stable LCO coexists with the stable rest state
     /// (spec §6.3, as `lco::coexistence`): [lowest stable speed or the fold there, U_F].
@@ -193,14 +212,18 @@ pub struct BranchMeasures {
     pub max_stable_speed_m_s: Option<f64>,
     /// Where Floquet checks found a stable-by-folds cycle unstable (secondary instability).
     pub secondary_loss_m_s: Option<f64>,
-    /// Largest tip twist RMS and peak |α| over the stable LCOs up to the target top speed.
+    /// Largest tip twist RMS over the stable LCOs up to the target top speed (degrees).
     pub max_stable_tip_twist_rms_deg: Option<f64>,
+    /// Largest peak |α| over the stable LCOs up to the target top speed (degrees).
     pub max_stable_peak_alpha_deg: Option<f64>,
-    /// Mid-span RMS and tip twist RMS of the stable LCO at 35 m/s (the speed where the spec
-    /// quotes the reference configuration), if the stable part spans it.
+    /// Mid-span RMS of the stable LCO at 35 m/s (mm; the speed where the spec quotes the
+    /// reference configuration), if the stable part spans it.
     pub rms_midspan_at_35_mm: Option<f64>,
+    /// Tip twist RMS of the stable LCO at 35 m/s (degrees), if the stable part spans it.
     pub tip_twist_rms_at_35_deg: Option<f64>,
+    /// Why the continuation stopped, as text.
     pub stop: String,
+    /// How many Floquet checks were run along the branch (spec §6.4).
     pub floquet_checks: usize,
 }
 
@@ -385,8 +408,11 @@ pub fn apply(base: &Case, settings: &[(String, String)]) -> Result<Case, CaseErr
 pub struct BoundedCheckSettings {
     /// Ascending speeds (m/s); the first run starts on the stable HB cycle nearest to it.
     pub speeds: Vec<f64>,
+    /// Time marched at each speed before sampling (s).
     pub settle_s: f64,
+    /// Length of the sampled window after settling (s).
     pub sample_s: f64,
+    /// Relative tolerance of the Dormand–Prince integration.
     pub rtol: f64,
     /// The calibration's cancel flag; not a setting of the check.
     #[serde(skip)]
@@ -414,26 +440,35 @@ fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> 
 /// One time-marching run of the boundedness check.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CheckRun {
+    /// Flight speed U (m/s).
     pub speed_m_s: f64,
+    /// The response state the run ended in.
     pub state: Response,
     /// NaN (JSON `null`) when the run diverged.
     #[serde(deserialize_with = "nan_if_null")]
     pub rms_midspan_mm: f64,
+    /// RMS of the tip twist over the sampled window (degrees); NaN (JSON `null`) when the run
+    /// diverged.
     #[serde(deserialize_with = "nan_if_null")]
     pub rms_tip_twist_deg: f64,
+    /// Largest |α| over the strips and the sampled window (degrees); NaN (JSON `null`) when the run
+    /// diverged.
     #[serde(deserialize_with = "nan_if_null")]
     pub peak_alpha_deg: f64,
+    /// Dominant frequency of the sampled window (Hz), where one was found.
     pub frequency_hz: Option<f64>,
 }
 
 /// Result of the boundedness check.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct BoundedCheck {
+    /// The runs, in the order of the check speeds.
     pub runs: Vec<CheckRun>,
     /// Highest check speed reached without divergence (None: no bounded response at all).
     pub bounded_to_m_s: Option<f64>,
-    /// Largest tip twist RMS and peak |α| of the bounded runs.
+    /// Largest tip twist RMS of the bounded runs (degrees).
     pub max_tip_twist_rms_deg: Option<f64>,
+    /// Largest peak |α| of the bounded runs (degrees).
     pub max_peak_alpha_deg: Option<f64>,
 }
 
@@ -517,10 +552,12 @@ pub struct Measures {
 /// Settings of one candidate's measurement.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct MeasureSettings {
+    /// How the full model's branch is followed.
     pub branch: BranchSettings,
     /// Floquet checks of the ablation branches (the full model's stability above U_F is
     /// judged by time marching instead: a cycle that loses stability to a torus stays bounded).
     pub checks: StabilityChecks,
+    /// The time-marching boundedness check above U_F (spec §6.5).
     pub bounded: BoundedCheckSettings,
 }
 

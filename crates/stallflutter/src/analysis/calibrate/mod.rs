@@ -47,22 +47,35 @@ pub use report::*;
 
 // ------------------------------------------------------------------ errors
 
+/// Why a calibration (spec §9, `docs/calibration.md`) could not run or finish. A candidate whose
+/// measurement fails does not stop the run: it gets [`FAILED_OBJECTIVE`] and its error text.
 #[derive(Debug, thiserror::Error)]
 pub enum CalibrationError {
+    /// A case of the run (the base case, or a confirmed candidate's overrides applied to it) is
+    /// not valid; names the key.
     #[error(transparent)]
     Case(#[from] CaseError),
+    /// A harmonic-balance branch failed (spec §6.3a).
     #[error(transparent)]
     Hb(#[from] HbError),
+    /// A wing model could not be built from a case of the run.
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// A time-marching run failed (spec §6.5).
     #[error(transparent)]
     March(#[from] MarchError),
+    /// The time-marching sweep or ablation of the confirmation failed (spec §6.5, §6.6).
     #[error(transparent)]
     Sweep(#[from] SweepError),
+    /// A flutter eigenvalue sweep failed (spec §6.2).
     #[error(transparent)]
     Flutter(#[from] FlutterError),
+    /// The calibration settings are inconsistent (non-finite or inverted bounds, a step ≤ 0, a
+    /// grid value or start outside its bounds, a choice without options, σ ≤ 0, fewer than two
+    /// flutter speeds); the text names the parameter or choice.
     #[error("invalid calibration settings: {0}")]
     Settings(String),
+    /// Every candidate failed to evaluate; carries the first candidate's error.
     #[error("no candidate could be evaluated; first failure: {0}")]
     NoCandidate(String),
     /// Stopped through its [`crate::control::Control`].
@@ -117,31 +130,43 @@ fn default_pattern() -> PatternSettings {
 /// A continuous parameter: a case key, its physical bounds, its coarse-grid values.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Parameter {
+    /// The case key it sets, as `--set key=value` would (e.g. `damping.torsion`).
     pub key: String,
+    /// Lower physical bound, in the key's own unit (degrees for angles, 1/rad for slopes).
     pub lower: f64,
+    /// Upper physical bound, in the key's own unit.
     pub upper: f64,
     /// Values of the coarse grid (empty: `start` only).
     pub grid: Vec<f64>,
+    /// The one grid value when `grid` is empty, in the key's own unit.
     pub start: f64,
     /// First step of the pattern search.
     pub step: f64,
+    /// Why these bounds: the physical or published argument (spec §9), shown in the report.
     pub why: String,
 }
 
 /// A discrete setting: each option is a TOML value text; one option means held fixed.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Choice {
+    /// The case key it sets (e.g. `aero.stall.deficit_moment_reference`).
     pub key: String,
+    /// The values tried, each as the TOML text of the key's value (`"elastic-axis"`, `0.5`).
     pub options: Vec<String>,
+    /// Why these options, or why the key is held, shown in the report.
     pub why: String,
 }
 
 /// Time-marching confirmation of the best candidate (spec §6.5, §6.6).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ConfirmSettings {
+    /// Speeds of the up-and-down sweep (m/s, ascending); 33–38.5 m/s in 0.5 m/s steps by default.
     pub speeds: Vec<f64>,
+    /// Time marched at each speed before sampling (s).
     pub settle_s: f64,
+    /// Length of the sampled window after settling (s).
     pub sample_s: f64,
+    /// Relative tolerance of the Dormand–Prince integration.
     pub rtol: f64,
 }
 
@@ -156,15 +181,22 @@ impl Default for ConfirmSettings {
     }
 }
 
+/// Everything a calibration run does (spec §9, `docs/calibration.md` "Parameters, bounds and
+/// choices" and "The objective"); [`Default`] is the documented default calibration.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CalibrationSettings {
+    /// Continuous parameters searched over their boxes.
     pub parameters: Vec<Parameter>,
+    /// Discrete settings: every combination of their options is a grid stage of its own.
     pub choices: Vec<Choice>,
+    /// The objective's terms (by default [`default_targets`]).
     pub targets: Vec<Target>,
+    /// How each candidate is measured.
     pub measure: MeasureSettings,
     /// Number of discrete combinations whose best grid point starts a pattern search (the
     /// best physically defensible one is refined as well).
     pub refine: usize,
+    /// Budget of each compass search from the best grid points.
     pub pattern: PatternSettings,
     /// Finite-difference step of the sensitivities, as a fraction of each parameter's range.
     pub sensitivity_step: f64,
@@ -173,6 +205,7 @@ pub struct CalibrationSettings {
     /// one target missed by one σ, finer than the model's own spread (HB against time
     /// marching, the sweep step).
     pub tie_tolerance: f64,
+    /// Time-marching confirmation of the best candidate and of the best physical one (None: skip).
     pub confirm: Option<ConfirmSettings>,
     /// Cancel flag and progress (`"calibrate"`, per evaluated candidate of the grid) of the
     /// run, checked before every candidate; not a setting of the fit, so not
@@ -386,17 +419,26 @@ pub const FAILED_OBJECTIVE: f64 = 1e6;
 /// One evaluated candidate.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Evaluated {
+    /// Which stage of the search evaluated it, as given to [`evaluate`]: `grid`, `pattern` or
+    /// `sensitivity` in a calibration run.
     pub stage: String,
+    /// Its overrides of the base case, `(key, TOML value)`, in the order applied.
     pub settings: Settings,
+    /// The objective J = Σ r_i² ([`objective()`]), or [`FAILED_OBJECTIVE`] when not measured.
     pub objective: f64,
+    /// The terms of the objective, one per target (empty when not measured).
     pub residuals: Vec<Residual>,
+    /// What the fast chain measured (None when it failed; then `error` says why).
     pub measures: Option<Measures>,
+    /// Why the candidate could not be measured (an invalid case, no flutter point, a failed
+    /// continuation), if it could not.
     pub error: Option<String>,
     /// Empty when the candidate is physically defensible (see [`physical_violations`]).
     pub physical_violations: Vec<String>,
 }
 
 impl Evaluated {
+    /// Whether the candidate was measured and breaks no physical rule ([`physical_violations`]).
     pub fn is_physical(&self) -> bool {
         self.physical_violations.is_empty() && self.measures.is_some()
     }
@@ -501,6 +543,7 @@ pub struct CandidateRecord {
     /// Position of the evaluation in the search's own order (grid, pattern polls,
     /// sensitivities), which depends only on the case and the settings.
     pub index: usize,
+    /// The candidate's settings, objective, measures and residuals.
     pub evaluated: Evaluated,
 }
 
@@ -511,6 +554,7 @@ pub struct CandidateFingerprint {
     pub version: String,
     /// The resolved base case (TOML).
     pub case_toml: String,
+    /// The calibration settings of the run.
     pub settings: CalibrationSettings,
 }
 

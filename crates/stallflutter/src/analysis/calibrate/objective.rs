@@ -38,6 +38,7 @@ pub enum Quantity {
 }
 
 impl Quantity {
+    /// Unit of the quantity as written in the report: `m/s`, `deg`, or `-` for the 0/1 indicator.
     pub fn unit(self) -> &'static str {
         match self {
             Quantity::TipTwistRms | Quantity::PeakAlpha => "deg",
@@ -75,8 +76,11 @@ impl Quantity {
 /// One term of the objective.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Target {
+    /// Name of the target in the report (e.g. `linear flutter speed`).
     pub name: String,
+    /// The measured quantity it reads.
     pub quantity: Quantity,
+    /// How the value is compared with the target.
     pub sense: Sense,
     /// The target value.
     pub value: f64,
@@ -87,10 +91,13 @@ pub struct Target {
     /// Residual when the quantity does not exist (a fixed penalty, so that it does not pull
     /// on the other quantities).
     pub missing: f64,
+    /// Why this target value and σ, shown in the report (`docs/calibration.md` "The objective").
     pub why: String,
 }
 
 impl Target {
+    /// The residual r = (value − target)/σ of `v` by [`Sense`] (one-sided senses count only the
+    /// excess); the fixed `missing` penalty when `v` is None.
     pub fn residual(&self, v: Option<f64>) -> f64 {
         let Some(v) = v else {
             return self.missing;
@@ -206,11 +213,15 @@ pub fn default_targets() -> Vec<Target> {
 /// One residual of an evaluated candidate.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Residual {
+    /// Name of the target.
     pub name: String,
+    /// The quantity measured.
     pub quantity: Quantity,
     /// None: the quantity does not exist for this candidate (the residual is the penalty).
     pub value: Option<f64>,
+    /// The target value, in the quantity's unit.
     pub target: f64,
+    /// The residual r of [`Target::residual`]; its square is the term of J.
     pub residual: f64,
 }
 

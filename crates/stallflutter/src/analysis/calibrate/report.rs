@@ -5,54 +5,82 @@ use super::*;
 
 // ------------------------------------------------------------------ result
 
+/// A continuous parameter in the result: its bounds and the calibrated value.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ParameterReport {
+    /// The case key.
     pub key: String,
+    /// Lower bound, in the key's own unit.
     pub lower: f64,
+    /// Upper bound, in the key's own unit.
     pub upper: f64,
+    /// The value of the calibration ([`CalibrationResult::best`]).
     pub value: f64,
+    /// Why these bounds.
     pub why: String,
 }
 
+/// A discrete setting in the result: its options and the option calibrated.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ChoiceReport {
+    /// The case key.
     pub key: String,
+    /// The options tried, as TOML value text.
     pub options: Vec<String>,
+    /// The option of the calibration ([`CalibrationResult::best`]).
     pub chosen: String,
+    /// Held fixed: there was one option only.
     pub held_fixed: bool,
+    /// Why these options, or why the key is held.
     pub why: String,
 }
 
 /// d(quantity)/d(parameter) at the optimum by central differences (one-sided at a bound).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Sensitivity {
+    /// The measured quantity differentiated.
     pub quantity: Quantity,
+    /// The case key of the parameter.
     pub parameter: String,
+    /// The derivative, in `unit`; NaN when either probe had no value of the quantity.
     pub derivative: f64,
     /// Per unit of the parameter; unit of the quantity.
     pub unit: String,
+    /// Distance between the two probes, in the parameter's unit: twice `sensitivity_step` times
+    /// its range, less where a probe is cut at a bound.
     pub step: f64,
 }
 
 /// A plain verdict on one of the paper's targets.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Verdict {
+    /// Name of the target.
     pub target: String,
+    /// What the paper states, as text.
     pub paper: String,
     /// Fast chain (HB, flutter, time-marching check).
     pub ours: Option<f64>,
+    /// The fast chain's residual r (units of σ).
     pub residual: Option<f64>,
     /// The time-marching sweep of the confirmation.
     pub ours_time_marching: Option<f64>,
+    /// The time-marching sweep's residual r (units of σ).
     pub residual_time_marching: Option<f64>,
+    /// Met: every residual there is lies within one σ, and there is at least one.
     pub met: bool,
+    /// Why the target is or is not met, in plain words.
     pub why: String,
 }
 
+/// What a calibration returns (spec §9): the calibrated candidate, how it was found, how
+/// sensitive it is and how it fares against each of the paper's targets.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CalibrationResult {
+    /// Each continuous parameter with its calibrated value.
     pub parameters: Vec<ParameterReport>,
+    /// Each discrete setting with its calibrated option.
     pub choices: Vec<ChoiceReport>,
+    /// The objective's terms used.
     pub targets: Vec<Target>,
     /// The calibration: the lowest objective up to `tie_tolerance`, fewest violations first.
     pub best: Evaluated,
@@ -62,12 +90,21 @@ pub struct CalibrationResult {
     pub best_physical: Option<Evaluated>,
     /// Best grid point of every discrete combination, best first.
     pub per_combination: Vec<Evaluated>,
+    /// Each compass search from a best grid point: the point it ended at, its objective, its
+    /// evaluations and why it stopped.
     pub pattern_searches: Vec<PatternResult>,
+    /// Central-difference sensitivities d(quantity)/d(parameter) at the optimum, per target and
+    /// parameter.
     pub sensitivities: Vec<Sensitivity>,
+    /// Time-marching confirmation of `best`, if run.
     pub confirmation: Option<Confirmation>,
+    /// Time-marching confirmation of `best_physical`, if run and different from `best`.
     pub confirmation_physical: Option<Confirmation>,
+    /// Plain verdict per target.
     pub verdicts: Vec<Verdict>,
+    /// Number of candidates evaluated.
     pub evaluations: usize,
+    /// Wall-clock time of the run (s).
     pub wall_time_s: f64,
     /// Every evaluated candidate, in order.
     pub evaluated: Vec<Evaluated>,
