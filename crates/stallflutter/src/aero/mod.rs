@@ -97,7 +97,7 @@ pub struct AeroParams {
     pub polar: Option<PolarDeficit>,
     /// The e-term form: Γ integrates r e (Table 1) or e (Tran–Petot) (spec §4.5).
     pub e_form: EForm,
-    /// The moment state's a law, a_M = a_M[0] + a_M[1] ΔC_L² (`aero.stall.moment.a`; default
+    /// The moment state's a law, a_M = a_M\[0\] + a_M\[1\] ΔC_L² (`aero.stall.moment.a`; default
     /// the lift's, as Table 1).
     pub moment_a: [f64; 2],
     /// The moment state's √r law (`aero.stall.moment.sqrt_r`; default the lift's).
@@ -129,8 +129,8 @@ pub struct FilterCoeffs {
 }
 
 impl FilterCoeffs {
-    /// The laws a = a[0] + a[1] u², √r = sqrt_r[0] + sqrt_r[1] u², e = e[0] + e[1] u² at
-    /// u = ΔC_L (spec §4.3).
+    /// The laws a = a\[0\] + a\[1\] u², √r = sqrt_r\[0\] + sqrt_r\[1\] u², e = e\[0\] + e\[1\] u²
+    /// at u = ΔC_L (spec §4.3).
     pub fn of_laws(a: [f64; 2], sqrt_r: [f64; 2], e: [f64; 2], dcl: f64) -> FilterCoeffs {
         let u2 = dcl * dcl;
         let sr = sqrt_r[0] + sqrt_r[1] * u2;
