@@ -7,7 +7,6 @@ use stallflutter::case::Case;
 use stallflutter::study::{self, Study, StudyError};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
 
 /// Every progress report: (done, total, label).
 type Reports = Arc<Mutex<Vec<(usize, usize, String)>>>;
