@@ -44,8 +44,12 @@ def test_a_python_thread_keeps_running_during_an_analysis():
 
 
 _INTERRUPTED = textwrap.dedent("""
-    import json, resource, sys, time
+    import json, resource, signal, sys, time
     import stallflutter as sf
+    # Python's own Ctrl-C handler, also where the parent left SIGINT ignored (a job started
+    # in the background by a non-interactive shell inherits SIG_IGN, and Python then
+    # installs no handler): the test is of what a user at a terminal gets.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     counts = []
     call = {call}
     print("started", flush=True)
