@@ -95,33 +95,7 @@ pub fn critical_eigenpair<S: HbSystem>(
     y: &[f64],
     p: f64,
 ) -> Result<(Complex64, Vec<Complex64>), HopfError> {
-    let n = system.dim();
-    if y.len() != n {
-        return Err(HopfError::Dimension {
-            system: n,
-            y: y.len(),
-            phi: 0,
-        });
-    }
-    let b = linearisation(system, y, p)?;
-    let eig = b.eigen().map_err(|_| HopfError::Eigen)?;
-    let s = eig.S();
-    let scale = (0..n).fold(0.0_f64, |m, i| m.max(s[i].norm()));
-    let mut best: Option<usize> = None;
-    for i in 0..n {
-        if s[i].im > 1e-12 * scale.max(f64::MIN_POSITIVE) {
-            let better = match best {
-                None => true,
-                Some(j) => s[i].re.abs() < s[j].re.abs(),
-            };
-            if better {
-                best = Some(i);
-            }
-        }
-    }
-    let i = best.ok_or(HopfError::NoOscillatoryMode { p })?;
-    let u = eig.U();
-    Ok((s[i], (0..n).map(|r| u[(r, i)]).collect()))
+    oscillatory_pair_minimising(system, y, p, |l| l.re.abs())
 }
 
 /// The eigenvalue of A⁻¹∂f/∂y with Im λ > 0 nearest the point iω of the imaginary axis,
@@ -135,6 +109,21 @@ pub fn eigenpair_near<S: HbSystem>(
     p: f64,
     omega: f64,
 ) -> Result<(Complex64, Vec<Complex64>), HopfError> {
+    if !omega.is_finite() {
+        return Err(HopfError::Invalid("target frequency must be finite"));
+    }
+    let target = Complex64::new(0.0, omega);
+    oscillatory_pair_minimising(system, y, p, |l| (l - target).norm())
+}
+
+/// The eigenpair of A⁻¹∂f/∂y with Im λ > 0 (beyond round-off of the spectrum's size) that
+/// minimises `score(λ)`; the first such on ties.
+fn oscillatory_pair_minimising<S: HbSystem>(
+    system: &mut S,
+    y: &[f64],
+    p: f64,
+    score: impl Fn(Complex64) -> f64,
+) -> Result<(Complex64, Vec<Complex64>), HopfError> {
     let n = system.dim();
     if y.len() != n {
         return Err(HopfError::Dimension {
@@ -143,17 +132,13 @@ pub fn eigenpair_near<S: HbSystem>(
             phi: 0,
         });
     }
-    if !omega.is_finite() {
-        return Err(HopfError::Invalid("target frequency must be finite"));
-    }
     let b = linearisation(system, y, p)?;
     let eig = b.eigen().map_err(|_| HopfError::Eigen)?;
     let s = eig.S();
     let scale = (0..n).fold(0.0_f64, |m, i| m.max(s[i].norm()));
-    let target = Complex64::new(0.0, omega);
     let i = (0..n)
         .filter(|&i| s[i].im > 1e-12 * scale.max(f64::MIN_POSITIVE))
-        .min_by(|&i, &j| (s[i] - target).norm().total_cmp(&(s[j] - target).norm()))
+        .min_by(|&i, &j| score(s[i]).total_cmp(&score(s[j])))
         .ok_or(HopfError::NoOscillatoryMode { p })?;
     let u = eig.U();
     Ok((s[i], (0..n).map(|r| u[(r, i)]).collect()))
