@@ -328,6 +328,37 @@ fn d11_state_of_the_wrong_length_is_an_error() {
 /// and statistics equal the in-memory run's (to round-off of the one-pass sums), its dominant
 /// frequency is that of the in-memory run's last `max_samples` samples, and what it keeps in
 /// memory does not depend on the duration.
+/// A window too long to count (1e300 s) used to wrap its sample count to 0 in release builds
+/// and integrate for ever; one beyond the work bound is refused before a step is taken, and
+/// the count saturates instead of wrapping.
+#[test]
+fn d15_a_window_beyond_the_work_bound_is_refused_not_run_for_ever() {
+    let m = Model::new(&Wing::new(&Case::tang_dowell()).unwrap(), 30.0).unwrap();
+    let y = vec![0.0; m.dim()];
+    for sample in [
+        1e300,
+        f64::MAX,
+        (time_march::MAX_WINDOW_SAMPLES as f64 + 2.0) / 1024.0,
+    ] {
+        let settings = MarchSettings {
+            settle: 0.0,
+            sample,
+            ..MarchSettings::default()
+        };
+        assert!(
+            settings.samples() > time_march::MAX_WINDOW_SAMPLES,
+            "{sample}"
+        );
+        match time_march::run(&m, &y, &settings, |_| {}) {
+            Err(MarchError::TooLong { samples, limit, .. }) => {
+                assert!(samples > limit, "{sample}");
+                assert_eq!(limit, time_march::MAX_WINDOW_SAMPLES);
+            }
+            other => panic!("{sample}: {:?}", other.map(|r| r.steps)),
+        }
+    }
+}
+
 #[test]
 fn d15_long_windows_are_streamed_with_the_in_memory_statistics() {
     let c = Case::tang_dowell();

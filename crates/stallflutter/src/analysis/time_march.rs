@@ -91,7 +91,8 @@ impl MarchSettings {
     /// Samples the sampling window will hold.
     pub fn samples(&self) -> usize {
         let n = (self.sample / self.sample_dt).ceil();
-        if n.is_finite() && n >= 0.0 {
+        // Saturating: a count beyond `usize` (e.g. a 1e300 s window) must not wrap to 0.
+        if n.is_finite() && n >= 0.0 && n < (usize::MAX - 1) as f64 {
             n as usize + 1
         } else {
             usize::MAX
@@ -147,24 +148,23 @@ impl MarchSettings {
 /// Why a run could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum MarchError {
-    /// The sampling window would hold more samples than `max_samples`.
+    /// The sampling window would need more samples than [`MAX_WINDOW_SAMPLES`] (a run that
+    /// long would not end in any useful time, streamed or not).
     #[error(
-        "the sampling window of {window_s} s at {dt} s per sample needs {samples} samples \
-         ({mib:.0} MiB); the limit is {limit} samples ({limit_mib:.0} MiB): shorten the window"
+        "the sampling window of {window_s:.4e} s at {dt} s per sample needs {samples} samples; the \
+         limit is {limit} samples (about {limit_s:.3e} s of simulated time): shorten the window"
     )]
     TooLong {
         /// The sampling window (s).
         window_s: f64,
         /// The sampling interval (s).
         dt: f64,
-        /// Samples it needs.
+        /// Samples it needs (`usize::MAX` when beyond counting).
         samples: usize,
-        /// Memory it needs (MiB).
-        mib: f64,
-        /// The limit `max_samples`.
+        /// The limit [`MAX_WINDOW_SAMPLES`].
         limit: usize,
-        /// Memory of the limit (MiB).
-        limit_mib: f64,
+        /// Simulated time of the limit at this sampling interval (s).
+        limit_s: f64,
     },
     /// An initial state of the wrong length.
     #[error("the initial state has {got} entries, the model has {expected} states")]
@@ -516,6 +516,9 @@ impl MarchSettings {
     /// A sentence stating the memory of a large run (above 64 MiB of signals, or streamed),
     /// for a person to read before it starts; `None` for an ordinary one.
     pub fn memory_note(&self) -> Option<String> {
+        if self.samples() > MAX_WINDOW_SAMPLES {
+            return None; // refused before it starts (`MarchError::TooLong`)
+        }
         let mib = self.signal_memory() as f64 / (1u64 << 20) as f64;
         if self.streamed() {
             Some(format!(
@@ -627,6 +630,11 @@ fn update_gates(
     changed
 }
 
+/// Bound on the samples of one window (2³⁶ ≈ 6.9·10¹⁰: 6.7·10⁷ s of simulated time at the
+/// default 1/1024 s, days of computation). Beyond it a run is refused before it starts: streamed,
+/// memory no longer bounds the window, so this bounds the work.
+pub const MAX_WINDOW_SAMPLES: usize = 1 << 36;
+
 /// Integrate `y0` for `settle + sample` seconds at the model's speed, recording the signals in
 /// the sampling window. Divergence (spec §6.5 bounds) ends the run early; it is a result, not
 /// an error. `progress` is called with the simulated time now and then. A window of more than
@@ -677,15 +685,13 @@ pub fn run_with_sink(
             got: y0.len(),
         });
     }
-    if settings.samples() == usize::MAX {
-        let mib = |n: usize| signal_bytes(n) as f64 / (1u64 << 20) as f64;
+    if settings.samples() > MAX_WINDOW_SAMPLES {
         return Err(MarchError::TooLong {
             window_s: settings.sample,
             dt: settings.sample_dt,
-            samples: usize::MAX,
-            mib: mib(usize::MAX),
-            limit: settings.max_samples,
-            limit_mib: mib(settings.max_samples),
+            samples: settings.samples(),
+            limit: MAX_WINDOW_SAMPLES,
+            limit_s: MAX_WINDOW_SAMPLES as f64 * settings.sample_dt,
         });
     }
     let mut sink_error: Option<(f64, std::io::Error)> = None;
