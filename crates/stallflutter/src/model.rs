@@ -318,6 +318,9 @@ pub struct Model {
     tau: f64,
     /// Columns of α's map at this speed (its inputs and constant are the wing's).
     alpha_columns: Vec<f64>,
+    /// The strip equations' per-speed constants at τ_r (computed once per speed, not per
+    /// right-hand side).
+    strip_k: StripConstants,
 }
 
 /// Scratch space for the right-hand side (no allocation in the hot loop).
@@ -587,6 +590,7 @@ impl Model {
             q: 0.5 * rho * speed * speed,
             tau: b / speed,
             alpha_columns: vec![0.0; wing.maps.alpha_parts.base.len()],
+            strip_k: wing.aero.strip_constants(b / speed),
         };
         m.update_alpha_map();
         Ok(m)
@@ -602,6 +606,7 @@ impl Model {
         self.speed = speed;
         self.q = 0.5 * rho * speed * speed;
         self.tau = 0.5 * self.wing.chord / speed;
+        self.strip_k = self.wing.aero.strip_constants(self.tau);
         self.update_alpha_map();
         Ok(())
     }
@@ -809,10 +814,10 @@ impl Model {
         let nst = self.wing.strips.len();
         self.alpha_map().apply(y, &mut ws.alpha);
         self.wing.maps.phi_dot.view().apply(y, &mut ws.phi_dot);
-        let k = self.wing.aero.strip_constants(self.tau);
+        let k = &self.strip_k;
         let loads = LoadConstants::new(&self.wing.aero, self.q * self.wing.chord, self.tau);
         let mut block = StripBlock {
-            k: &k,
+            k,
             loads: &loads,
             gates,
             alpha: &ws.alpha,

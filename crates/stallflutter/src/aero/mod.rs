@@ -12,7 +12,7 @@ pub mod polar;
 
 pub use describing::{attached_phasors, onera_lag, stall_harmonics, StallHarmonics, StallResponse};
 pub use lanes::{Lanes, F2};
-pub use polar::{PolarDeficit, PolarError, PolarPoint, Ramp};
+pub use polar::{PolarDeficit, PolarError, PolarPoint, PolarValues, Ramp};
 
 use crate::case::{
     AnglePoint, AngleReference, Case, DeficitMomentReference, EForm, OneraLinear, StallModel,
@@ -671,9 +671,9 @@ impl AeroParams {
         let (dcl, dcm, gamma) = match self.active_polar() {
             // A tabulated polar: exact per segment, lane by lane (the segments differ).
             Some(p) => {
-                let mut pts = [PolarPoint::default(); MAX_LANES];
+                let mut pts = [PolarValues::default(); MAX_LANES];
                 for (l, pt) in pts.iter_mut().enumerate().take(L::LANES) {
-                    *pt = p.eval_split(&k.polys, polys_m, alpha_s.lane(l));
+                    *pt = p.values_split(&k.polys, polys_m, alpha_s.lane(l));
                 }
                 (
                     L::from_fn(|l| pts[l].dcl) * stall,

@@ -59,16 +59,51 @@ pub struct PolarDeficit {
     symmetric: bool,
     /// Table angles (rad), strictly increasing.
     knots: Vec<f64>,
-    /// ΔC_L, ΔC_M at the knots (zero on the attached band, exactly).
-    d: [Vec<f64>; 2],
     /// Slopes of ΔC_L, ΔC_M on segment j = [α_j, α_{j+1}].
     m: [Vec<f64>; 2],
-    /// Γ_L, Γ_M at the knots (zero on the attached band).
-    g: [Vec<f64>; 2],
+    /// What the evaluation of segment j reads, side by side (one cache line per segment
+    /// instead of six arrays: the right-hand side evaluates every strip at every stage).
+    segments: Vec<Segment>,
     /// The first stall angle: the last angle of the attached band on the positive side (rad).
     alpha_st: f64,
     /// The first stall angle on the negative side (rad, ≤ 0); −α_st when symmetric.
     alpha_st_neg: f64,
+}
+
+/// Segment j = [α_j, α_{j+1}] of the table: its start, and ΔC, dΔC/dα and Γ there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Segment {
+    /// α_j (rad).
+    knot: f64,
+    /// ΔC_L, ΔC_M at α_j (zero on the attached band, exactly).
+    d: [f64; 2],
+    /// Slopes of ΔC_L, ΔC_M on the segment.
+    m: [f64; 2],
+    /// Γ_L, Γ_M at α_j (zero on the attached band).
+    g: [f64; 2],
+}
+
+/// Where an angle falls: the mirror sign, the segment, α − α_j and ΔC_L (stalled angles only).
+struct Located<'a> {
+    sign: f64,
+    seg: &'a Segment,
+    dx: f64,
+    /// ΔC_L at α_j.
+    ua: f64,
+    /// ΔC_L at α (before the mirror sign).
+    u: f64,
+}
+
+/// ΔC_L, ΔC_M and Γ_L, Γ_M at one angle: what the right-hand side of the strip equations
+/// reads (spec §4.5; the α-derivatives are the Jacobian's, [`PolarPoint`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PolarValues {
+    /// Lift deficit ΔC_L.
+    pub dcl: f64,
+    /// Moment deficit ΔC_M.
+    pub dcm: f64,
+    /// Γ_L, Γ_M (spec §4.5).
+    pub gamma: [f64; 2],
 }
 
 /// ΔC, Γ and their α-derivatives at one angle.
@@ -105,6 +140,7 @@ pub struct Ramp {
 /// Divided difference R[a, b] of R(u) = ∫₀^u r e with `mean_re` = [c1, c3/3, c5/5, c7/7]:
 /// c1 + c3/3 h2 + c5/5 h4 + c7/7 h6, h_n = Σ_{j=0..n} a^j b^{n−j}. Exact and well conditioned
 /// when a ≈ b (no division by b − a); R[0, u] is the single breakpoint's mean of r e.
+#[inline(always)]
 fn divided_re(p: &RePolys, a: f64, b: f64) -> f64 {
     let mut h = [1.0; 7];
     let mut an = 1.0;
@@ -285,12 +321,19 @@ impl PolarDeficit {
         } else {
             knots[jl]
         };
+        let segments = (0..n - 1)
+            .map(|j| Segment {
+                knot: knots[j],
+                d: [d[0][j], d[1][j]],
+                m: [m[0][j], m[1][j]],
+                g: [g[0][j], g[1][j]],
+            })
+            .collect();
         Ok(PolarDeficit {
             symmetric,
             knots,
-            d,
             m,
-            g,
+            segments,
             alpha_st,
             alpha_st_neg,
         })
@@ -339,6 +382,35 @@ impl PolarDeficit {
         i.clamp(1, self.knots.len() - 1) - 1
     }
 
+    /// The segment of α and ΔC_L there, or `None` where the deficit is exactly 0: on the
+    /// attached band (at its ends too: the unstalled side, as [`segment`](Self::segment)),
+    /// and for a non-finite α (as the single breakpoint's comparisons give it). Most strips
+    /// are attached most of the time, so the band is tested before the segment search.
+    #[inline(always)]
+    fn locate(&self, alpha: f64) -> Option<Located<'_>> {
+        if !alpha.is_finite() {
+            return None;
+        }
+        let (x, sign) = if self.symmetric && alpha < 0.0 {
+            (-alpha, -1.0)
+        } else {
+            (alpha, 1.0)
+        };
+        if x <= self.alpha_st && x >= self.alpha_st_neg {
+            return None;
+        }
+        let seg = &self.segments[self.segment(x)];
+        let dx = x - seg.knot;
+        let ua = seg.d[0];
+        Some(Located {
+            sign,
+            seg,
+            dx,
+            ua,
+            u: ua + seg.m[0] * dx,
+        })
+    }
+
     /// ΔC, Γ and their α-derivatives at α (spec §4.3–§4.5); zeros for a non-finite α (as the
     /// single breakpoint's comparisons give it).
     pub fn eval(&self, polys: &RePolys, alpha: f64) -> PolarPoint {
@@ -348,37 +420,63 @@ impl PolarDeficit {
     /// [`eval`](Self::eval) with Γ_M from the moment's own r e integrand `moment` (build the
     /// deficit with [`new_split`](Self::new_split) and the same pair).
     pub fn eval_split(&self, polys: &RePolys, moment: &RePolys, alpha: f64) -> PolarPoint {
-        if !alpha.is_finite() {
+        let Some(at) = self.locate(alpha) else {
             return PolarPoint::default();
-        }
-        let (x, sign) = if self.symmetric && alpha < 0.0 {
-            (-alpha, -1.0)
-        } else {
-            (alpha, 1.0)
         };
-        let j = self.segment(x);
-        let dx = x - self.knots[j];
-        let ua = self.d[0][j];
-        let u = ua + self.m[0][j] * dx;
-        let dr = divided_re(polys, ua, u);
-        let re = polys.re(u * u);
-        // The same integrand by default: skip the second evaluation.
-        let (dr_m, re_m) = if std::ptr::eq(polys, moment) {
-            (dr, re)
+        let v = self.values_at(&at, polys, moment);
+        let [ml, mm] = at.seg.m;
+        let re = polys.re(at.u * at.u);
+        let re_m = if std::ptr::eq(polys, moment) {
+            re
         } else {
-            (divided_re(moment, ua, u), moment.re(u * u))
+            moment.re(at.u * at.u)
         };
-        let [ml, mm] = [self.m[0][j], self.m[1][j]];
         PolarPoint {
-            dcl: sign * u,
+            dcl: v.dcl,
             dcl_da: ml,
-            dcm: sign * (self.d[1][j] + mm * dx),
+            dcm: v.dcm,
             dcm_da: mm,
-            gamma: [
-                sign * (self.g[0][j] + ml * dx * dr),
-                sign * (self.g[1][j] + mm * dx * dr_m),
-            ],
+            gamma: v.gamma,
             dgamma: [ml * re, mm * re_m],
+        }
+    }
+
+    /// ΔC_L, ΔC_M, Γ_L, Γ_M at α: the values of [`eval_split`](Self::eval_split) without
+    /// the α-derivatives, for the right-hand side of the strip equations.
+    #[inline]
+    pub fn values_split(&self, polys: &RePolys, moment: &RePolys, alpha: f64) -> PolarValues {
+        match self.locate(alpha) {
+            Some(at) => self.values_at(&at, polys, moment),
+            None => PolarValues::default(),
+        }
+    }
+
+    /// The values at a located angle: exact on the segment (Γ through the divided
+    /// difference, spec §4.5).
+    #[inline(always)]
+    fn values_at(&self, at: &Located<'_>, polys: &RePolys, moment: &RePolys) -> PolarValues {
+        let Located {
+            sign,
+            seg,
+            dx,
+            ua,
+            u,
+        } = *at;
+        let dr = divided_re(polys, ua, u);
+        // The same integrand by default: skip the second evaluation.
+        let dr_m = if std::ptr::eq(polys, moment) {
+            dr
+        } else {
+            divided_re(moment, ua, u)
+        };
+        let [ml, mm] = seg.m;
+        PolarValues {
+            dcl: sign * u,
+            dcm: sign * (seg.d[1] + mm * dx),
+            gamma: [
+                sign * (seg.g[0] + ml * dx * dr),
+                sign * (seg.g[1] + mm * dx * dr_m),
+            ],
         }
     }
 
