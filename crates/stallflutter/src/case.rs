@@ -1146,23 +1146,79 @@ fn override_value(key: &str, reference: &Value, raw: &str) -> Result<Value, Case
         _ => {
             // A number TOML cannot hold (1e400 overflows a 64-bit float) is a number out of
             // range, not a string; anything else is a bare word, which the type check names.
-            let looks_numeric = raw
-                .trim_start_matches(['+', '-'])
-                .starts_with(|c: char| c.is_ascii_digit() || c == '.')
-                && raw.replace('_', "").parse::<f64>().is_ok();
-            if looks_numeric && !reference.is_str() {
-                Err(CaseError::Invalid {
-                    key: key.to_string(),
-                    value: raw.to_string(),
-                    reason: "is beyond what a 64-bit number can hold (magnitude 1.8e308, whole \
-                             numbers 9.2e18)"
-                        .into(),
-                })
+            let beyond = |key: String, value: &str| CaseError::Invalid {
+                key,
+                value: value.to_string(),
+                reason: "is beyond what a 64-bit number can hold (magnitude 1.8e308, whole \
+                         numbers 9.2e18)"
+                    .into(),
+            };
+            if reference.is_str() {
+                Ok(Value::String(raw.to_string()))
+            } else if looks_numeric(raw) {
+                Err(beyond(key.to_string(), raw))
+            } else if let Some((at, element)) = overflowing_element(raw) {
+                // The same inside an array (`e=[1e400, -0.6]`): the element, as `key[i]`.
+                Err(beyond(format!("{key}{at}"), element))
             } else {
                 Ok(Value::String(raw.to_string()))
             }
         }
     }
+}
+
+/// Whether `text` is a number that TOML cannot hold: it reads as a decimal number, but TOML
+/// refused it (1e400 overflows a 64-bit float, 99999999999999999999 a 64-bit integer).
+fn looks_numeric(text: &str) -> bool {
+    text.trim_start_matches(['+', '-'])
+        .starts_with(|c: char| c.is_ascii_digit() || c == '.')
+        && text.replace('_', "").parse::<f64>().is_ok()
+        && format!("v = {text}").parse::<toml::Table>().is_err()
+}
+
+/// The first element of an array text (nested arrays too) that is a number TOML cannot hold
+/// ([`looks_numeric`]): its position as `[i]` or `[i][j]` and its text. Strings are skipped.
+fn overflowing_element(raw: &str) -> Option<(String, &str)> {
+    if !raw.trim_start().starts_with('[') {
+        return None;
+    }
+    // Index of the current element at each open bracket; a token ends at `,` or `]`.
+    let mut index: Vec<usize> = Vec::new();
+    let mut start = 0;
+    let mut in_string: Option<char> = None;
+    for (i, ch) in raw.char_indices() {
+        if let Some(q) = in_string {
+            if ch == q {
+                in_string = None;
+            }
+            continue;
+        }
+        match ch {
+            '"' | '\'' => in_string = Some(ch),
+            '[' => {
+                index.push(0);
+                start = i + 1;
+            }
+            ',' | ']' => {
+                let token = raw[start..i].trim();
+                if !token.is_empty() && looks_numeric(token) {
+                    let at: String = index.iter().map(|k| format!("[{k}]")).collect();
+                    return Some((at, token));
+                }
+                if ch == ']' {
+                    index.pop();
+                }
+                if let Some(k) = index.last_mut() {
+                    if ch == ',' {
+                        *k += 1;
+                    }
+                }
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    None
 }
 
 fn invalid(key: &str, value: impl std::fmt::Display, reason: &str) -> CaseError {

@@ -273,6 +273,37 @@ fn defect19_overflowing_number_is_out_of_range_not_a_string() {
     assert_eq!(e.key(), Some("modes.flap"), "{e}");
 }
 
+/// An overflowing number inside an array key (`e=[1e400, -0.6]`) was still "a string": it is
+/// out of range, named as the element `key[i]` (as the ranges name array elements).
+#[test]
+fn defect19_overflowing_number_in_an_array_is_out_of_range_naming_the_element() {
+    for (set, key) in [
+        (
+            "aero.stall.moment.e=[1e400, -0.6]",
+            "aero.stall.moment.e[0]",
+        ),
+        ("aero.stall.e=[0.0, -1e400]", "aero.stall.e[1]"),
+        (
+            "aero.stall.a=[0.25,99999999999999999999]",
+            "aero.stall.a[1]",
+        ),
+        (
+            "aero.stall.polar=[[0, 0, 0], [8, 0.82, 0], [20, 1e999, 0]]",
+            "aero.stall.polar[2][1]",
+        ),
+    ] {
+        let e = err_set(&[set]);
+        assert!(matches!(e, CaseError::Invalid { .. }), "{set}: {e}");
+        assert_eq!(e.key(), Some(key), "{set}: {e}");
+        let text = e.to_string();
+        assert!(!text.contains("string"), "{set}: {text}");
+        assert!(text.contains("64-bit"), "{set}: {text}");
+    }
+    // A word in an array is still a type error, not a range error.
+    let e = err_set(&["aero.stall.e=[abc, -0.6]"]);
+    assert!(!e.to_string().contains("64-bit"), "{e}");
+}
+
 #[test]
 fn defect19_every_number_key_has_a_documented_range_and_extremes_are_refused() {
     // The float keys of the schema (the built-in file), array elements as key[i].
