@@ -244,6 +244,27 @@ fn defect7_ignored_options_are_usage_errors() {
     }
 }
 
+/// `march --speed 36 --duration 1e300` exited 1 as a numerical failure: a window beyond the
+/// work bound (`time_march::MAX_WINDOW_SAMPLES`) is a usage error naming the option.
+#[test]
+fn defect_window_beyond_the_work_bound_is_a_usage_error_naming_the_option() {
+    for (args, named) in [
+        (
+            vec!["march", "--speed", "36", "--duration", "1e300"],
+            "--duration",
+        ),
+        (
+            vec!["march", "--speeds", "30:30:1", "--sample", "1e300"],
+            "--sample",
+        ),
+    ] {
+        let (code, _, err) = run(&args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(err.contains(named), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
 /// Issue 11 #8: `modes --root-angles=-100:100:100` wrote results outside ±90°.
 #[test]
 fn defect8_root_angle_sweep_outside_90_degrees_is_refused_before_writing() {

@@ -298,14 +298,51 @@ impl MarchArgs {
         if !(self.sample > 0.0 && self.sample.is_finite()) {
             return Err(setting_error("sample", self.sample, "must be > 0"));
         }
-        Ok(MarchSettings {
+        let settings = MarchSettings {
             rtol: self.rtol,
             atol_scale: self.atol_scale,
             settle: self.settle,
             sample: self.sample,
             ..MarchSettings::default()
-        })
+        };
+        // A sweep samples `sample` seconds per speed, the single run its whole `duration`.
+        match self.speed {
+            None => check_window("sample", &settings)?,
+            Some(_) => check_window(
+                "duration",
+                &MarchSettings {
+                    settle: 0.0,
+                    sample: self.duration,
+                    ..settings.clone()
+                },
+            )?,
+        }
+        Ok(settings)
     }
+}
+
+/// A sampling window beyond [`time_march::MAX_WINDOW_SAMPLES`] is bad input, named by the
+/// setting that sets it (`sample` of a sweep, `duration` of a single run), refused before
+/// anything runs (the run itself would refuse it as a failed run).
+fn check_window(key: &str, settings: &MarchSettings) -> Result<(), SettingError> {
+    if !(settings.sample.is_finite() && settings.sample > 0.0) {
+        return Ok(()); // named by the checks of a positive finite time
+    }
+    let samples = settings.samples();
+    if samples > time_march::MAX_WINDOW_SAMPLES {
+        return Err(setting_error(
+            key,
+            settings.sample,
+            &format!(
+                "a window this long needs more than {} samples at {} s per sample (the work \
+                 bound: about {:.3e} s of simulated time); shorten it",
+                time_march::MAX_WINDOW_SAMPLES,
+                settings.sample_dt,
+                time_march::MAX_WINDOW_SAMPLES as f64 * settings.sample_dt
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// One analysis with its settings; `analysis = "…"` plus `[settings]` of a study file.

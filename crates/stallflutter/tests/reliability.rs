@@ -359,6 +359,43 @@ fn d15_a_window_beyond_the_work_bound_is_refused_not_run_for_ever() {
     }
 }
 
+/// `march --speed 36 --duration 1e300` exited 1, as a failed run: a window beyond the work
+/// bound is bad input, refused by the settings check before anything runs and named by the
+/// setting that sets it (`duration` of a single run, `sample` of a sweep). The bound itself
+/// is accepted.
+#[test]
+fn d15_a_window_beyond_the_work_bound_is_a_setting_error_naming_the_option() {
+    use stallflutter::api::{Analysis, MarchArgs};
+    let dt = MarchSettings::default().sample_dt;
+    let single = |duration: f64| {
+        Analysis::March(MarchArgs {
+            speed: Some(36.0),
+            duration,
+            ..MarchArgs::default()
+        })
+        .check()
+    };
+    let sweep = |sample: f64| {
+        Analysis::March(MarchArgs {
+            sample,
+            ..MarchArgs::default()
+        })
+        .check()
+    };
+    let limit = time_march::MAX_WINDOW_SAMPLES as f64;
+    for long in [1e300, f64::MAX, limit * dt] {
+        let e = single(long).unwrap_err();
+        assert_eq!(e.key, "duration", "{long}: {e}");
+        assert!(e.reason.contains("samples"), "{e}");
+        assert_eq!(sweep(long).unwrap_err().key, "sample", "{long}");
+    }
+    // limit − 1 intervals: exactly the limit's samples (both ends).
+    assert!(single((limit - 1.0) * dt).is_ok());
+    assert!(sweep((limit - 1.0) * dt).is_ok());
+    // Other bad durations keep their own reason.
+    assert!(single(-1.0).unwrap_err().reason.contains("positive"));
+}
+
 #[test]
 fn d15_long_windows_are_streamed_with_the_in_memory_statistics() {
     let c = Case::tang_dowell();
