@@ -338,3 +338,57 @@ fn largest_model_local_solve_per_shift() {
         }
     }
 }
+
+/// The local solve fell back to the dense one silently. A local solve that cannot run (an
+/// Arnoldi basis beyond its bound of 64 vectors) fails at every eigen solve; a sweep of five
+/// speeds from 1 m/s (no lead-in, no crossing to refine) makes exactly five, and each is
+/// counted in the result, its JSON and its table, with the dense sweep's numbers. Neither the
+/// dense sweep nor a working local one counts any.
+#[test]
+fn forced_local_solve_fallbacks_are_counted_in_the_sweep_result() {
+    seq();
+    let w = wing(&[]);
+    let speeds = [1.0, 2.0, 3.0, 4.0, 5.0];
+    let run = |eigen, arnoldi| {
+        flutter::sweep(
+            &w,
+            &speeds,
+            &FlutterSettings {
+                eigen,
+                arnoldi,
+                ..FlutterSettings::default()
+            },
+        )
+        .unwrap()
+    };
+    let unusable = ArnoldiSettings {
+        krylov_dim: 65,
+        ..ArnoldiSettings::default()
+    };
+    let forced = run(EigenSolver::Local, unusable);
+    let dense = run(EigenSolver::Dense, ArnoldiSettings::default());
+    let local = run(EigenSolver::Local, ArnoldiSettings::default());
+    assert!(forced.flutter_speed_m_s.is_none() && forced.divergence_speed_m_s.is_none());
+    assert_eq!(forced.local_eigen_fallbacks, speeds.len());
+    assert_eq!(dense.local_eigen_fallbacks, 0);
+    assert_eq!(local.local_eigen_fallbacks, 0);
+    for (bf, bd) in forced.branches.iter().zip(&dense.branches) {
+        for (p, q) in bf.points.iter().zip(&bd.points) {
+            assert_eq!(
+                (p.frequency_hz, p.damping_ratio),
+                (q.frequency_hz, q.damping_ratio)
+            );
+        }
+    }
+    let json = serde_json::to_value(&forced).unwrap();
+    assert_eq!(json["local_eigen_fallbacks"], speeds.len());
+    let json = serde_json::to_value(&dense).unwrap();
+    assert!(json.get("local_eigen_fallbacks").is_none(), "{json}");
+    let table = stallflutter::figures::flutter_table(&forced);
+    assert!(
+        table.contains("local eigen solve failed at 5 eigen solve"),
+        "{table}"
+    );
+    let table = stallflutter::figures::flutter_table(&dense);
+    assert!(!table.contains("local eigen solve"), "{table}");
+}

@@ -292,11 +292,23 @@ pub fn eigen_near(
     shifts: &[c64],
     wanted: usize,
 ) -> Result<Vec<EigenPair>, LocalEigenFailure> {
+    eigen_near_with(model, x, shifts, wanted, &ArnoldiSettings::default())
+}
+
+/// [`eigen_near`] with the Arnoldi iteration's basis size, work bound and tolerance from
+/// `arnoldi` (its `wanted` is replaced by `wanted`).
+pub fn eigen_near_with(
+    model: &Model,
+    x: &[f64],
+    shifts: &[c64],
+    wanted: usize,
+    arnoldi: &ArnoldiSettings,
+) -> Result<Vec<EigenPair>, LocalEigenFailure> {
     let y = model.steady_state(x);
     let jac = BlockJacobian::new(model, &y).ok_or(LocalEigenFailure::Pattern)?;
     let settings = ArnoldiSettings {
         wanted: wanted.min(jac.dim()),
-        ..ArnoldiSettings::default()
+        ..*arnoldi
     };
     let n = model.n_coords();
     let mut pairs: Vec<EigenPair> = Vec::new();

@@ -7,9 +7,11 @@ use crate::analysis::modes::{self, ModesSettings};
 use crate::analysis::statics::{self, StaticError, StaticSettings, StaticTracker};
 use crate::control::{Cancelled, Control};
 use crate::model::{Model, ModelError, Wing};
+use crate::nl::ArnoldiSettings;
 use crate::structure::ModeKind;
 use faer::{c64, MatRef};
 use serde::Serialize;
+use std::cell::Cell;
 use std::sync::Arc;
 
 /// Settings of the flutter sweep (spec §6.2).
@@ -28,6 +30,11 @@ pub struct FlutterSettings {
     /// Which eigen solve the sweep uses (default: by model size).
     #[serde(default, skip_serializing_if = "EigenSolver::is_auto")]
     pub eigen: EigenSolver,
+    /// Basis size, work bound and tolerance of the local solve's shift-invert Arnoldi
+    /// ([`block_eigen::eigen_near_with`]; its `wanted` is the sweep's own). Not a setting of
+    /// the results, so not serialised.
+    #[serde(skip)]
+    pub arnoldi: ArnoldiSettings,
 }
 
 /// The eigen solve of the flutter sweep (spec §6.2).
@@ -79,6 +86,7 @@ impl Default for FlutterSettings {
             neutral: 1e-9,
             control: Control::none(),
             eigen: EigenSolver::Auto,
+            arnoldi: ArnoldiSettings::default(),
         }
     }
 }
@@ -160,6 +168,15 @@ pub struct FlutterResult {
     pub swept_m_s: [f64; 2],
     /// The aeroelastic branches, tracked by mode shape.
     pub branches: Vec<Branch>,
+    /// Eigen solves of the sweep (refinements included) at which the local solve
+    /// ([`EigenSolver::Local`]) failed and the dense one was used instead; in the JSON only
+    /// when non-zero.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub local_eigen_fallbacks: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// Why a flutter sweep or an eigen solve failed.
@@ -243,16 +260,19 @@ pub fn eigen_at(model: &Model, x: &[f64]) -> Result<Vec<EigenPair>, FlutterError
 
 /// The eigenpairs a sweep step needs at the static state `x`: every pair (dense solve), or,
 /// when `settings.eigen` solves this model locally, the pairs nearest each of `shifts`
-/// ([`block_eigen::eigen_near`]); if the local solve fails, the dense one.
+/// ([`block_eigen::eigen_near_with`]); if the local solve fails, the dense one, counted in
+/// `fallbacks`.
 fn eigenpairs(
     model: &Model,
     x: &[f64],
     settings: &FlutterSettings,
     shifts: &[c64],
+    fallbacks: &Cell<usize>,
 ) -> Result<Vec<EigenPair>, FlutterError> {
     if settings.eigen.local_for(model.dim()) {
-        if let Ok(pairs) = block_eigen::eigen_near(model, x, shifts, LOCAL_WANTED) {
-            return Ok(pairs);
+        match block_eigen::eigen_near_with(model, x, shifts, LOCAL_WANTED, &settings.arnoldi) {
+            Ok(pairs) => return Ok(pairs),
+            Err(_) => fallbacks.set(fallbacks.get() + 1),
         }
     }
     eigen_at(model, x)
@@ -503,13 +523,14 @@ fn analyse(
     speed: f64,
     settings: &FlutterSettings,
     shifts: &[c64],
+    fallbacks: &Cell<usize>,
 ) -> Result<Option<Analysed>, FlutterError> {
     if !tracker.advance_to(speed)? {
         return Ok(None);
     }
     let m = Model::new(wing, speed)?;
     let x = tracker.state().to_vec();
-    let pairs = eigenpairs(&m, &x, settings, shifts)?;
+    let pairs = eigenpairs(&m, &x, settings, shifts, fallbacks)?;
     Ok(Some((m, x, pairs)))
 }
 
@@ -585,6 +606,7 @@ pub fn sweep_with_progress(
         .collect();
 
     let mut tracker = StaticTracker::new(wing, &settings.statics)?;
+    let fallbacks = Cell::new(0);
     let mut flutter: Option<(f64, f64, ModeLabel)> = None;
     let mut divergence: Option<f64> = None;
     // Previous speed's growth rates for crossing detection.
@@ -613,7 +635,8 @@ pub fn sweep_with_progress(
             .copied()
             .chain([c64::new(0.0, 0.0)])
             .collect();
-        let Some((_m, _x, pairs)) = analyse(wing, &mut tracker, u, settings, &shifts)? else {
+        let Some((_m, _x, pairs)) = analyse(wing, &mut tracker, u, settings, &shifts, &fallbacks)?
+        else {
             break;
         };
         progress(SweepProgress {
@@ -670,12 +693,13 @@ pub fn sweep_with_progress(
                 // The first branch to cross Re λ = 0 from below.
                 let crossing = (0..refs.len()).find(|&b| g0[b] <= 0.0 && growth[b] > 0.0);
                 if let Some(b) = crossing {
-                    let (uf, ff) = refine_flutter(wing, settings, *u0, u, &refs0[b], vals0[b])?;
+                    let (uf, ff) =
+                        refine_flutter(wing, settings, (*u0, u), &refs0[b], vals0[b], &fallbacks)?;
                     flutter = Some((uf, ff, branches[b].kind));
                 }
             }
             if divergence.is_none() && *r0 < 0.0 && max_real >= 0.0 {
-                divergence = Some(refine_divergence(wing, settings, *u0, u)?);
+                divergence = Some(refine_divergence(wing, settings, *u0, u, &fallbacks)?);
             }
         }
         prev = Some(Previous {
@@ -694,6 +718,7 @@ pub fn sweep_with_progress(
         static_fold_speed_m_s: tracker.fold_speed,
         swept_m_s: [speeds[0], speeds[speeds.len() - 1]],
         branches,
+        local_eigen_fallbacks: fallbacks.get(),
     })
 }
 
@@ -705,10 +730,11 @@ fn branch_at(
     u: f64,
     shape: &[c64],
     value: c64,
+    fallbacks: &Cell<usize>,
 ) -> Result<EigenPair, FlutterError> {
     let m = Model::new(wing, u)?;
     let x = statics::equilibrium(wing, u, &settings.statics)?;
-    let pairs = eigenpairs(&m, &x, settings, &[value])?;
+    let pairs = eigenpairs(&m, &x, settings, &[value], fallbacks)?;
     let osc = oscillatory(pairs);
     let best = osc
         .into_iter()
@@ -721,10 +747,10 @@ fn branch_at(
 fn refine_flutter(
     wing: &Arc<Wing>,
     settings: &FlutterSettings,
-    mut lo: f64,
-    mut hi: f64,
+    (mut lo, mut hi): (f64, f64),
     shape: &[c64],
     value: c64,
+    fallbacks: &Cell<usize>,
 ) -> Result<(f64, f64), FlutterError> {
     let mut shape = shape.to_vec();
     let mut value = value;
@@ -733,7 +759,7 @@ fn refine_flutter(
     while hi - lo > settings.tol.max(4.0 * f64::EPSILON * hi.abs()) {
         settings.control.check()?;
         let mid = 0.5 * (lo + hi);
-        let p = branch_at(wing, settings, mid, &shape, value)?;
+        let p = branch_at(wing, settings, mid, &shape, value, fallbacks)?;
         freq = p.frequency_hz();
         value = p.value;
         if p.value.re > 0.0 {
@@ -745,7 +771,7 @@ fn refine_flutter(
     }
     let u = 0.5 * (lo + hi);
     if freq.is_nan() {
-        freq = branch_at(wing, settings, u, &shape, value)?.frequency_hz();
+        freq = branch_at(wing, settings, u, &shape, value, fallbacks)?.frequency_hz();
     }
     Ok((u, freq))
 }
@@ -754,11 +780,12 @@ fn max_real_eigen(
     wing: &Arc<Wing>,
     settings: &FlutterSettings,
     u: f64,
+    fallbacks: &Cell<usize>,
 ) -> Result<Option<f64>, FlutterError> {
     let mut tracker = StaticTracker::new(wing, &settings.statics)?;
     let zero = [c64::new(0.0, 0.0)];
     Ok(
-        analyse(wing, &mut tracker, u, settings, &zero)?.map(|(_, _, pairs)| {
+        analyse(wing, &mut tracker, u, settings, &zero, fallbacks)?.map(|(_, _, pairs)| {
             pairs
                 .iter()
                 .filter(|p| p.value.im.abs() <= 1e-8 * p.value.norm().max(1.0))
@@ -773,12 +800,13 @@ fn refine_divergence(
     settings: &FlutterSettings,
     mut lo: f64,
     mut hi: f64,
+    fallbacks: &Cell<usize>,
 ) -> Result<f64, FlutterError> {
     // Bounded: bisection stops at a few ulps of the speed even for tol ≤ 0 or below round-off.
     while hi - lo > settings.tol.max(4.0 * f64::EPSILON * hi.abs()) {
         settings.control.check()?;
         let mid = 0.5 * (lo + hi);
-        match max_real_eigen(wing, settings, mid)? {
+        match max_real_eigen(wing, settings, mid, fallbacks)? {
             Some(r) if r < 0.0 => lo = mid,
             _ => hi = mid,
         }
@@ -812,7 +840,13 @@ pub fn pair_near(model: &Model, x: &[f64], frequency_hz: f64) -> Result<EigenPai
     };
     // The local solve finds the pairs nearest iω first; the dense one if it finds none above
     // the real axis.
-    let local = eigenpairs(model, x, &FlutterSettings::default(), &[target])?;
+    let local = eigenpairs(
+        model,
+        x,
+        &FlutterSettings::default(),
+        &[target],
+        &Cell::new(0),
+    )?;
     match nearest(local) {
         Some(p) => Ok(p),
         None => nearest(eigen_at(model, x)?).ok_or(FlutterError::NoOscillatory(model.speed())),

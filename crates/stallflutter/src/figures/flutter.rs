@@ -44,6 +44,14 @@ pub fn flutter_table(r: &FlutterResult) -> String {
             "the static branch folds at U = {u:.4} m/s; the sweep stops there"
         );
     }
+    if r.local_eigen_fallbacks > 0 {
+        let _ = writeln!(
+            s,
+            "note: the local eigen solve failed at {} eigen solve(s); the dense solve was used \
+             there",
+            r.local_eigen_fallbacks
+        );
+    }
     let _ = writeln!(
         s,
         "\n{:>12} {:>10} {:>12} {:>10} {:>12}",
