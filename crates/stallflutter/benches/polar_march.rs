@@ -17,7 +17,8 @@
 //! rtol over quarter decades, takes the largest rtol from which on (towards finer rtols) the
 //! error stays within [`TARGET`], bisects (in log rtol) between it and the next coarser one
 //! for the coarsest rtol within the target, and times the run there (criterion), printing the
-//! error. The error is not monotone in rtol (a kink crossing can fall either side of a step
+//! error. Then the cost of one right-hand side, over states spread over one LCO cycle, and
+//! each variant at the sweeps' rtol. The error is not monotone in rtol (a kink crossing can fall either side of a step
 //! end), so the errors at the chosen rtols scatter below the target: they are printed.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -173,6 +174,30 @@ fn benches(c: &mut Criterion) {
     for (v, &rtol) in vs.iter().zip(&chosen) {
         g.bench_function(v.name, |b| {
             b.iter(|| time_march::run(black_box(&v.model), &v.y0, &settings(rtol), |_| {}).unwrap())
+        });
+    }
+    g.finish();
+    // The per-step cost itself: one right-hand side, averaged over 16 states spread over one
+    // cycle of the LCO (stalled and attached strips both).
+    let mut g = c.benchmark_group("16 right-hand sides over one LCO cycle");
+    for v in &vs {
+        let states: Vec<Vec<f64>> = (0..16)
+            .map(|k| {
+                let s = MarchSettings {
+                    sample: T_END + k as f64 / (16.0 * 23.0),
+                    ..settings(1e-6)
+                };
+                time_march::run(&v.model, &v.y0, &s, |_| {}).unwrap().y_end
+            })
+            .collect();
+        let mut ws = v.model.workspace();
+        let mut dy = vec![0.0; v.model.dim()];
+        g.bench_function(v.name, |b| {
+            b.iter(|| {
+                for y in &states {
+                    v.model.rhs(black_box(y), None, &mut ws, &mut dy);
+                }
+            })
         });
     }
     g.finish();

@@ -16,7 +16,8 @@
 //! between the points (a kinked polar would be rounded, and the single breakpoint would no
 //! longer be reproduced), and it would leave the classical HB to a quadrature. The price of
 //! the exact kinks is that the step-size control of the time march meets one kink per table
-//! angle crossed.
+//! angle crossed; measured at equal accuracy (`benches/polar_march.rs`, docs/guide.md), 20
+//! segments cost no more than one.
 //!
 //! Beyond the table the deficit continues linearly with the slope of the end segment (the
 //! single breakpoint's rule: its ramp never ends); [`PolarDeficit::range`] gives the table's
