@@ -5,7 +5,7 @@
 use stallflutter::analysis::calibrate::apply;
 use stallflutter::analysis::flutter::{self, FlutterSettings};
 use stallflutter::analysis::harmonic_balance::{classical_branch, ClassicalSettings};
-use stallflutter::analysis::map::{flutter_map, fold_map, MapSettings};
+use stallflutter::analysis::map::{flutter_map, fold_map, MapSettings, SpecialKind};
 use stallflutter::analysis::statics;
 use stallflutter::case::{self, Case};
 use stallflutter::model::{Model, Wing};
@@ -67,7 +67,7 @@ fn flutter_boundary_closes_at_a_turning_point_in_root_angle() {
     let turning: Vec<(f64, f64)> = map
         .special_points
         .iter()
-        .filter(|s| s.kind == "turning-point-param")
+        .filter(|s| s.kind == SpecialKind::TurningPointParam)
         .map(|s| (s.param, s.speed_m_s))
         .collect();
     assert_eq!(turning.len(), 1, "{:?}", map.special_points);
@@ -75,7 +75,7 @@ fn flutter_boundary_closes_at_a_turning_point_in_root_angle() {
     let exit = map
         .special_points
         .iter()
-        .find(|s| s.kind == "window-exit")
+        .find(|s| s.kind == SpecialKind::WindowExit)
         .unwrap();
     assert_eq!(exit.edge.as_deref(), Some("param-min"), "{}", map.stop);
     eprintln!(
@@ -100,7 +100,7 @@ fn flutter_boundary_closes_at_a_turning_point_in_root_angle() {
     let zh: Vec<(f64, f64)> = map
         .special_points
         .iter()
-        .filter(|s| s.kind == "zero-hopf")
+        .filter(|s| s.kind == SpecialKind::ZeroHopf)
         .map(|s| (s.param, s.speed_m_s))
         .collect();
     assert_eq!(zh.len(), 1, "{:?}", map.special_points);
@@ -147,7 +147,7 @@ fn flutter_boundary_closes_at_a_turning_point_in_root_angle() {
     let gh: Vec<(f64, f64)> = map
         .special_points
         .iter()
-        .filter(|s| s.kind == "generalized-hopf")
+        .filter(|s| s.kind == SpecialKind::GeneralizedHopf)
         .map(|s| (s.param, s.speed_m_s))
         .collect();
     assert_eq!(gh.len(), 1, "{:?}", map.special_points);

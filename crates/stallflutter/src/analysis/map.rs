@@ -115,18 +115,113 @@ pub struct MapDivergencePoint {
     pub speed_m_s: f64,
 }
 
+/// The kind of a special point of the map, serialised (and displayed) as its kebab-case
+/// name: the Hopf curve's without a prefix, the fold curve's prefixed "fold-" (except the
+/// cusp, which only a fold curve has), the divergence curve's prefixed "divergence-".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SpecialKind {
+    /// Hopf curve: l₁ changes sign through zero (Bautin point): the Hopf bifurcation turns
+    /// from sub- to supercritical.
+    GeneralizedHopf,
+    /// Hopf curve: l₁ changes sign by a jump (through a pole, across a stall breakpoint),
+    /// not through zero.
+    L1SignJump,
+    /// Hopf curve: the curve turns back in the key (beyond it this mode does not flutter).
+    TurningPointParam,
+    /// Hopf curve: the curve turns back in U (a lowest or highest flutter speed).
+    TurningPointSpeed,
+    /// Hopf curve: the static equilibrium folds; beyond it the curve is the flutter
+    /// condition of the other, unphysical sheet of equilibria.
+    ZeroHopf,
+    /// Hopf curve: it leaves the window (`edge`, `direction` say where and whither).
+    WindowExit,
+    /// Fold curve: two folds of the LCO branch merge (the hysteresis is born or dies).
+    Cusp,
+    /// Fold curve: it turns back in the key.
+    FoldTurningPointParam,
+    /// Fold curve: it turns back in U.
+    FoldTurningPointSpeed,
+    /// Fold curve: it leaves the window.
+    FoldWindowExit,
+    /// Fold curve: a non-smooth point of the stall's describing function (a strip's peak α
+    /// at the breakpoint), where the curve was continued across by a restart ([`fold_map`]).
+    FoldNonsmooth,
+    /// Divergence curve: a cusp of the static fold.
+    DivergenceCusp,
+    /// Divergence curve: it turns back in the key.
+    DivergenceTurningPointParam,
+    /// Divergence curve: it turns back in U.
+    DivergenceTurningPointSpeed,
+    /// Divergence curve: it leaves the window.
+    DivergenceWindowExit,
+}
+
+impl SpecialKind {
+    /// The kebab-case name (as in JSON).
+    pub fn as_str(self) -> &'static str {
+        use SpecialKind::*;
+        match self {
+            GeneralizedHopf => "generalized-hopf",
+            L1SignJump => "l1-sign-jump",
+            TurningPointParam => "turning-point-param",
+            TurningPointSpeed => "turning-point-speed",
+            ZeroHopf => "zero-hopf",
+            WindowExit => "window-exit",
+            Cusp => "cusp",
+            FoldTurningPointParam => "fold-turning-point-param",
+            FoldTurningPointSpeed => "fold-turning-point-speed",
+            FoldWindowExit => "fold-window-exit",
+            FoldNonsmooth => "fold-nonsmooth",
+            DivergenceCusp => "divergence-cusp",
+            DivergenceTurningPointParam => "divergence-turning-point-param",
+            DivergenceTurningPointSpeed => "divergence-turning-point-speed",
+            DivergenceWindowExit => "divergence-window-exit",
+        }
+    }
+
+    /// The same kind on the fold curve (Hopf-curve kinds that a fold curve has).
+    fn on_fold_curve(self) -> SpecialKind {
+        use SpecialKind::*;
+        match self {
+            TurningPointParam => FoldTurningPointParam,
+            TurningPointSpeed => FoldTurningPointSpeed,
+            WindowExit => FoldWindowExit,
+            k => k,
+        }
+    }
+
+    /// The same kind on the divergence curve.
+    fn on_divergence_curve(self) -> SpecialKind {
+        use SpecialKind::*;
+        match self {
+            TurningPointParam => DivergenceTurningPointParam,
+            TurningPointSpeed => DivergenceTurningPointSpeed,
+            WindowExit => DivergenceWindowExit,
+            Cusp => DivergenceCusp,
+            k => k,
+        }
+    }
+}
+
+/// Compare with a kebab-case name, e.g. `kind == "cusp"`.
+impl PartialEq<&str> for SpecialKind {
+    fn eq(&self, other: &&str) -> bool {
+        self.as_str() == *other
+    }
+}
+
+impl std::fmt::Display for SpecialKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// A special point of one of the map's curves.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapSpecialPoint {
-    /// Of the Hopf curve: "generalized-hopf", "l1-sign-jump" (l₁ changes sign by a jump,
-    /// not through zero),
-    /// "turning-point-param" (the curve turns back in the key: beyond it this mode does not
-    /// flutter), "turning-point-speed", "zero-hopf" (the static equilibrium folds: beyond it
-    /// the curve is the flutter condition of the other, unphysical sheet of equilibria),
-    /// "window-exit". Of the fold curve ([`map`]): "cusp", "fold-nonsmooth" (the curve was
-    /// restarted past a non-smooth point, [`fold_map`]), and the same turning points and
-    /// exit prefixed "fold-"; of the divergence curve, prefixed "divergence-".
-    pub kind: String,
+    /// What the point is (serialised as its kebab-case name, e.g. "generalized-hopf").
+    pub kind: SpecialKind,
     /// The key's value (case units).
     pub param: f64,
     /// Airspeed (m/s).
@@ -158,7 +253,7 @@ pub struct MapResult {
     pub fold_curve: Vec<MapFoldPoint>,
     /// Why the fold curve ended, or why there is none (`None` from [`flutter_map`]).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub fold_stop: Option<String>,
+    pub fold_stop: Option<FoldStop>,
 }
 
 /// Why a map could not be made.
@@ -440,7 +535,7 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
             } = sp
             {
                 if l1.abs() <= GH_FRACTION * typical {
-                    out.kind = "generalized-hopf".to_string();
+                    out.kind = SpecialKind::GeneralizedHopf;
                 }
             }
             out
@@ -494,7 +589,7 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
             }
             special_points.extend(c.special.iter().map(|sp| {
                 let mut sp = special_point(sp);
-                sp.kind = format!("divergence-{}", sp.kind);
+                sp.kind = sp.kind.on_divergence_curve();
                 sp
             }));
         }
@@ -523,15 +618,17 @@ fn edge_name(e: Edge) -> &'static str {
 fn special_point(s: &SpecialPoint) -> MapSpecialPoint {
     let (param, speed_m_s) = s.parameters();
     let (kind, edge, direction) = match s {
-        SpecialPoint::GeneralizedHopf { refined: true, .. } => ("generalized-hopf", None, None),
+        SpecialPoint::GeneralizedHopf { refined: true, .. } => {
+            (SpecialKind::GeneralizedHopf, None, None)
+        }
         // l₁ of the smooth model jumps across a stall breakpoint: not a zero.
-        SpecialPoint::GeneralizedHopf { .. } => ("l1-sign-jump", None, None),
-        SpecialPoint::ZeroHopf { .. } => ("zero-hopf", None, None),
-        SpecialPoint::Cusp { .. } => ("cusp", None, None),
+        SpecialPoint::GeneralizedHopf { .. } => (SpecialKind::L1SignJump, None, None),
+        SpecialPoint::ZeroHopf { .. } => (SpecialKind::ZeroHopf, None, None),
+        SpecialPoint::Cusp { .. } => (SpecialKind::Cusp, None, None),
         SpecialPoint::TurningPoint { parameter, .. } => (
             match parameter {
-                Parameter::P1 => "turning-point-param",
-                Parameter::P2 => "turning-point-speed",
+                Parameter::P1 => SpecialKind::TurningPointParam,
+                Parameter::P2 => SpecialKind::TurningPointSpeed,
             },
             None,
             None,
@@ -539,13 +636,13 @@ fn special_point(s: &SpecialPoint) -> MapSpecialPoint {
         SpecialPoint::WindowExit {
             edge, direction, ..
         } => (
-            "window-exit",
+            SpecialKind::WindowExit,
             Some(edge_name(*edge).to_string()),
             Some(*direction),
         ),
     };
     MapSpecialPoint {
-        kind: kind.to_string(),
+        kind,
         param,
         speed_m_s,
         edge,
@@ -608,6 +705,97 @@ pub struct MapFoldPoint {
     pub frequency_hz: f64,
 }
 
+/// Why the fold curve of the LCO branch ended, or why there is none; serialised as its
+/// text (the [`Display`](std::fmt::Display) form).
+#[derive(Debug, Clone, PartialEq)]
+pub enum FoldStop {
+    /// The one-parameter branch at the start has no genuine fold in the speed window.
+    NoFold {
+        /// The dotted case key.
+        key: String,
+        /// Its value at the start.
+        value: f64,
+        /// Speed window (m/s).
+        speeds: (f64, f64),
+    },
+    /// The curve left the window through `edge` ("param-min", "param-max", "speed-min",
+    /// "speed-max").
+    LeftWindow {
+        /// The edge crossed.
+        edge: &'static str,
+    },
+    /// The point budget was used up.
+    MaxPoints {
+        /// The budget.
+        max_points: usize,
+        /// Segments traced.
+        segments: usize,
+    },
+    /// The continuation could not go on from (param, U) and no restart was found.
+    Stuck {
+        /// The dotted case key.
+        key: String,
+        /// Key value of the last point.
+        param: f64,
+        /// Speed of the last point (m/s), when known.
+        speed_m_s: Option<f64>,
+        /// Why (the solver's message with its residual).
+        reason: String,
+    },
+    /// The curve stalled at a non-smooth point within one jump of the window's edge.
+    StalledAtEdge {
+        /// The dotted case key.
+        key: String,
+        /// Key value where it stalled.
+        param: f64,
+    },
+    /// The fold curve could not be started or traced at all.
+    Failed(String),
+}
+
+impl std::fmt::Display for FoldStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FoldStop::NoFold { key, value, speeds } => write!(
+                f,
+                "the classical branch at {key} = {value} has no fold in {}–{} m/s",
+                speeds.0, speeds.1
+            ),
+            FoldStop::LeftWindow { edge } => write!(f, "left the window through {edge}"),
+            FoldStop::MaxPoints {
+                max_points,
+                segments,
+            } => write!(
+                f,
+                "point budget of {max_points} used up ({segments} segments)"
+            ),
+            FoldStop::Stuck {
+                key,
+                param,
+                speed_m_s,
+                reason,
+            } => {
+                write!(f, "no restart past {key} = {param}")?;
+                if let Some(u) = speed_m_s {
+                    write!(f, ", U = {u} m/s")?;
+                }
+                write!(f, ": {reason}")
+            }
+            FoldStop::StalledAtEdge { key, param } => write!(
+                f,
+                "stalled at {key} = {param} (non-smooth), within a jump of the window's edge"
+            ),
+            FoldStop::Failed(reason) => write!(f, "no fold curve: {reason}"),
+        }
+    }
+}
+
+impl Serialize for FoldStop {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
 /// The fold curve of the classical LCO branch in (key, U) and how it ended.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapFoldCurve {
@@ -616,7 +804,7 @@ pub struct MapFoldCurve {
     /// Cusps (two folds merge: the hysteresis is born or dies), turning points, the exit.
     pub special_points: Vec<MapSpecialPoint>,
     /// Why the curve ended (or why there is none).
-    pub stop: String,
+    pub stop: FoldStop,
 }
 
 /// The classical HB balance (spec §6.3a) of the wing as a problem in p = the key's value
@@ -753,10 +941,11 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
         return Ok(MapFoldCurve {
             points: Vec::new(),
             special_points: Vec::new(),
-            stop: format!(
-                "the classical branch at {} = {k0} has no fold in {u0}–{u1} m/s",
-                settings.key
-            ),
+            stop: FoldStop::NoFold {
+                key: settings.key.clone(),
+                value: k0,
+                speeds: (u0, u1),
+            },
         });
     };
     let n = hb.model.n_coords();
@@ -839,7 +1028,12 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
                     }
                 }
                 let Some((at, x, u)) = found else {
-                    break format!("no restart past {} = {}: {e}", settings.key, start.p1);
+                    break FoldStop::Stuck {
+                        key: settings.key.clone(),
+                        param: start.p1,
+                        speed_m_s: None,
+                        reason: e.to_string(),
+                    };
                 };
                 let restart = FoldStart {
                     x,
@@ -852,11 +1046,22 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
                         start = restart;
                         c
                     }
-                    Err(e) => break format!("no restart past {} = {}: {e}", settings.key, at),
+                    Err(e) => {
+                        break FoldStop::Stuck {
+                            key: settings.key.clone(),
+                            param: at,
+                            speed_m_s: None,
+                            reason: e.to_string(),
+                        }
+                    }
                 }
             }
         };
-        let done = matches!(curve.stop, CurveStop::LeftWindow { .. });
+        let exit_edge = match curve.stop {
+            CurveStop::LeftWindow { edge } => Some(edge),
+            _ => None,
+        };
+        let done = exit_edge.is_some();
         let mut pts = curve.points;
         // Cut a stalled tail: the points after which the key moved less than a millionth of
         // its range. A segment that ran out of points while progressing is continued from
@@ -891,17 +1096,23 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
                         .last()
                         .is_none_or(|l| (p - start.p1) * (l.p1 - p) >= 0.0)
                 })
-                .map(special_point),
+                .map(|sp| {
+                    let mut sp = special_point(sp);
+                    sp.kind = sp.kind.on_fold_curve();
+                    sp
+                }),
         );
         raw.extend(pts);
-        if done {
-            break stop_text(&curve.stop, settings);
+        if let Some(edge) = exit_edge {
+            break FoldStop::LeftWindow {
+                edge: edge_name(edge),
+            };
         }
         if raw.len() >= settings.max_points || segments >= MAX_SEGMENTS {
-            break format!(
-                "point budget of {} used up ({segments} segments)",
-                settings.max_points
-            );
+            break FoldStop::MaxPoints {
+                max_points: settings.max_points,
+                segments,
+            };
         }
         let last = raw.last().expect("a segment has its start point");
         // Onward in the direction the segment made progress (at a stall the tangent itself
@@ -937,13 +1148,13 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
             last.p1 - jump
         };
         if next > k1 || next < k0 {
-            break format!(
-                "stalled at {} = {} (non-smooth), within a jump of the window's edge",
-                settings.key, last.p1
-            );
+            break FoldStop::StalledAtEdge {
+                key: settings.key.clone(),
+                param: last.p1,
+            };
         }
         special_points.push(MapSpecialPoint {
-            kind: "nonsmooth".to_string(),
+            kind: SpecialKind::FoldNonsmooth,
             param: last.p1,
             speed_m_s: last.p2,
             edge: None,
@@ -987,18 +1198,10 @@ pub fn map(case: &Case, settings: &MapSettings) -> Result<MapResult, MapError> {
     match fold_map(case, settings) {
         Ok(f) => {
             r.fold_curve = f.points;
-            r.special_points
-                .extend(f.special_points.into_iter().map(|mut sp| {
-                    // The fold curve's own turning points and exit are told apart from the Hopf
-                    // curve's by a prefix.
-                    if sp.kind != "cusp" {
-                        sp.kind = format!("fold-{}", sp.kind);
-                    }
-                    sp
-                }));
+            r.special_points.extend(f.special_points);
             r.fold_stop = Some(f.stop);
         }
-        Err(e) => r.fold_stop = Some(format!("no fold curve: {e}")),
+        Err(e) => r.fold_stop = Some(FoldStop::Failed(e.to_string())),
     }
     Ok(r)
 }
@@ -1089,4 +1292,56 @@ pub fn write(dir: &std::path::Path, r: &MapResult) -> Result<(), crate::output::
         &["param", "speed_m_s", "amplitude_mm", "frequency_hz"],
         &rows,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The JSON names of the special points are the issue's kebab-case strings, and the
+    /// display form (tables, plots) is the same name.
+    #[test]
+    fn special_kinds_serialise_as_their_names() {
+        use SpecialKind::*;
+        let issue = [
+            (GeneralizedHopf, "generalized-hopf"),
+            (Cusp, "cusp"),
+            (WindowExit, "window-exit"),
+            (FoldNonsmooth, "fold-nonsmooth"),
+            (FoldTurningPointParam, "fold-turning-point-param"),
+            (DivergenceWindowExit, "divergence-window-exit"),
+            (L1SignJump, "l1-sign-jump"),
+        ];
+        for (kind, name) in issue {
+            assert_eq!(serde_json::to_string(&kind).unwrap(), format!("\"{name}\""));
+            assert_eq!(kind.to_string(), name);
+        }
+        for kind in [
+            GeneralizedHopf,
+            L1SignJump,
+            TurningPointParam,
+            TurningPointSpeed,
+            ZeroHopf,
+            WindowExit,
+            Cusp,
+            FoldTurningPointParam,
+            FoldTurningPointSpeed,
+            FoldWindowExit,
+            FoldNonsmooth,
+            DivergenceCusp,
+            DivergenceTurningPointParam,
+            DivergenceTurningPointSpeed,
+            DivergenceWindowExit,
+        ] {
+            assert_eq!(
+                serde_json::to_string(&kind).unwrap(),
+                format!("\"{}\"", kind.as_str())
+            );
+        }
+        let stop = FoldStop::LeftWindow { edge: "param-max" };
+        assert_eq!(
+            serde_json::to_string(&stop).unwrap(),
+            "\"left the window through param-max\""
+        );
+    }
 }
