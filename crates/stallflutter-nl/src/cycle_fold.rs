@@ -17,6 +17,7 @@ use faer::{Mat, MatMut};
 use crate::continuation::{Problem, StartDirection};
 use crate::hopf_curve::null_vector;
 use crate::lu::DenseLu;
+use crate::newton::newton;
 use crate::two_param::{
     jacobian_along, refine_zero, start_at, trace, turning_points_p1, turning_points_p2,
     CurveSettings, CurveStop, SecondParameter, SpecialPoint, TwoParamError,
@@ -78,6 +79,8 @@ struct FoldProblem<'a, P> {
     rx: Mat<f64>,
     mphi: Mat<f64>,
     jp: Vec<f64>,
+    /// Skip ∂/∂p₁ in [`Problem::jacobian`] (corrections at fixed p₁, [`fold_at`]).
+    fixed_p1: bool,
 }
 
 impl<P: Problem + SecondParameter> FoldProblem<'_, P> {
@@ -188,6 +191,11 @@ impl<P: Problem + SecondParameter> Problem for FoldProblem<'_, P> {
         for i in 0..n {
             jx[(i, 2 * m)] = (rp[i] - rm[i]) / (2.0 * h2);
         }
+        if self.fixed_p1 {
+            jp.fill(0.0);
+            self.problem.set_second_parameter(u[2 * m]);
+            return;
+        }
         let h1 = self.rel * (1.0 + p1.abs());
         self.residual(u, p1 + h1, &mut rp);
         self.residual(u, p1 - h1, &mut rm);
@@ -256,6 +264,7 @@ pub fn fold_curve<P: Problem + SecondParameter>(
         rx,
         mphi: Mat::zeros(m, m),
         jp,
+        fixed_p1: false,
     };
     let traced = trace(
         &mut prob,
@@ -326,5 +335,100 @@ pub fn fold_curve<P: Problem + SecondParameter>(
         points,
         special,
         stop: traced.stop,
+    })
+}
+
+/// The fold of `problem`'s branch in p₂ at fixed p₁: the fold system R = 0, R_x φ = 0,
+/// φᵀφ = 1 solved for (x, φ, p₂) by damped Newton (`settings.continuation.corrector`) from
+/// the guess (`x`, `null_vector`, `p2`), e.g. a predictor along a fold curve that is followed
+/// by natural continuation in p₁ (where the problem is not smooth enough for pseudo-arclength
+/// steps). Without a `null_vector` the guess's is the smallest right singular vector of R_x.
+///
+/// The returned point's `cusp_coefficient` a = ψᵀR_xx[φ, φ] has the sign convention
+/// ψᵀ∂R/∂p₂ > 0 (nonzero at a fold that is crossed transversally by p₂), so that a is
+/// comparable between points corrected independently; `direction` is [0, 0] (no tangent is
+/// formed). The problem is left at the p₂ of the last evaluation.
+pub fn fold_at<P: Problem + SecondParameter>(
+    problem: &mut P,
+    x: &[f64],
+    null_vector: Option<&[f64]>,
+    p1: f64,
+    p2: f64,
+    settings: &CurveSettings,
+) -> Result<FoldPoint, TwoParamError> {
+    let m = problem.dim();
+    if x.len() != m || null_vector.is_some_and(|v| v.len() != m) {
+        return Err(TwoParamError::Dimension {
+            system: m,
+            given: x.len(),
+        });
+    }
+    problem.set_second_parameter(p2);
+    let mut rx = Mat::zeros(m, m);
+    let mut jp = vec![0.0; m];
+    let phi = match null_vector {
+        Some(v) => {
+            let norm = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+            if !(norm > 0.0 && norm.is_finite()) {
+                return Err(TwoParamError::InvalidSettings(
+                    "the null vector of a fold guess must be finite and nonzero",
+                ));
+            }
+            v.iter().map(|a| a / norm).collect()
+        }
+        None => {
+            problem.jacobian(x, p1, rx.as_mut(), &mut jp);
+            crate::hopf_curve::null_vector(rx.as_ref())?.0
+        }
+    };
+    let mut u = x.to_vec();
+    u.extend_from_slice(&phi);
+    u.push(p2);
+    let mut prob = FoldProblem {
+        problem,
+        m,
+        step: settings.derivative_step,
+        rel: settings.parameter_step,
+        rx,
+        mphi: Mat::zeros(m, m),
+        jp,
+        fixed_p1: true,
+    };
+    let n = 2 * m + 1;
+    // Newton's closures share the fold problem.
+    let cell = std::cell::RefCell::new(&mut prob);
+    let mut scratch = vec![0.0; n];
+    let report = newton(
+        &mut u,
+        &settings.continuation.corrector,
+        |u, r| cell.borrow_mut().residual(u, p1, r),
+        |u, j| cell.borrow_mut().jacobian(u, p1, j, &mut scratch),
+    )
+    .map_err(|source| TwoParamError::Corrector { p1, source })?;
+    let prob = cell.into_inner();
+    // ∂R/∂p₂ at the fold, the border that fixes the sign of ψ.
+    let h2 = prob.rel * (1.0 + u[2 * m].abs());
+    let (mut rp, mut rm) = (vec![0.0; m], vec![0.0; m]);
+    prob.problem.set_second_parameter(u[2 * m] + h2);
+    prob.problem.residual(&u[..m], p1, &mut rp);
+    prob.problem.set_second_parameter(u[2 * m] - h2);
+    prob.problem.residual(&u[..m], p1, &mut rm);
+    let r_p2: Vec<f64> = rp
+        .iter()
+        .zip(&rm)
+        .map(|(a, b)| (a - b) / (2.0 * h2))
+        .collect();
+    let a = prob.cusp_coefficient(&u, p1, &r_p2).map(|(a, _)| a);
+    prob.problem.set_second_parameter(u[2 * m]);
+    let amplitude = prob.problem.amplitude(&u[..m]);
+    Ok(FoldPoint {
+        p1,
+        p2: u[2 * m],
+        x: u[..m].to_vec(),
+        null_vector: u[m..2 * m].to_vec(),
+        amplitude,
+        cusp_coefficient: a,
+        direction: [0.0, 0.0],
+        residual_norm: report.residual_norm,
     })
 }

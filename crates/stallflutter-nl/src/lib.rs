@@ -63,7 +63,7 @@ pub use continuation::{
     continue_branch, Branch, BranchPoint, ContinuationError, ContinuationSettings, Event, Fold,
     Problem, Start, StartDirection, StepFailure, StopReason,
 };
-pub use cycle_fold::{fold_curve, FoldCurve, FoldPoint, FoldStart};
+pub use cycle_fold::{fold_at, fold_curve, FoldCurve, FoldPoint, FoldStart};
 pub use floquet::{floquet, FloquetError, FloquetResult, FloquetSettings};
 pub use hb::{
     AutonomousHb, ForcedHb, ForcedSystem, HbError, HbLayout, HbSettings, HbSystem,

@@ -295,6 +295,14 @@ pub enum TwoParamError {
     /// The continuation along the curve failed.
     #[error(transparent)]
     Continuation(#[from] ContinuationError),
+    /// A correction onto the curve at fixed p₁ did not converge.
+    #[error("no point of the curve found at p1 = {p1:.9e}: {source}")]
+    Corrector {
+        /// The fixed first parameter.
+        p1: f64,
+        /// The corrector's failure, with its residual.
+        source: crate::newton::NewtonError,
+    },
 }
 
 fn validate(s: &CurveSettings, n_state: usize) -> Result<(), TwoParamError> {

@@ -11,10 +11,10 @@ use std::ops::ControlFlow;
 use common::Duffing;
 use faer::MatMut;
 use stallflutter_nl::{
-    continue_branch, critical_eigenpair, first_lyapunov, fold_curve, hopf_curve, hopf_start,
-    static_fold_curve, AutonomousHb, ContinuationSettings, CurveSettings, CurveStart, CurveStop,
-    Edge, FoldStart, ForcedHb, HbSettings, HbSystem, HopfPoint, NewtonSettings, Parameter,
-    SecondParameter, SpecialPoint, Start, StartDirection, TwoParamError, Window,
+    continue_branch, critical_eigenpair, first_lyapunov, fold_at, fold_curve, hopf_curve,
+    hopf_start, static_fold_curve, AutonomousHb, ContinuationSettings, CurveSettings, CurveStart,
+    CurveStop, Edge, FoldStart, ForcedHb, HbSettings, HbSystem, HopfPoint, NewtonSettings,
+    Parameter, SecondParameter, SpecialPoint, Start, StartDirection, TwoParamError, Window,
 };
 
 fn tight() -> NewtonSettings {
@@ -512,6 +512,75 @@ fn bautin_fold_of_cycles_follows_closed_form() {
         kind_count(&curve.special, |s| matches!(s, SpecialPoint::Cusp { .. })),
         0
     );
+}
+
+/// The fold of cycles of the Bautin normal form at fixed β₁ (`fold_at`, natural continuation
+/// in β₁ from the one-parameter fold): β₂ = √(4sβ₁), r² = −β₂/(2s) at every station, each
+/// corrected from the previous station's fold, and the quadratic coefficient keeps one sign
+/// (no cusp on this curve).
+#[test]
+fn bautin_fold_at_fixed_beta1_follows_closed_form() {
+    let sys = Bautin {
+        omega: OMEGA,
+        s: S,
+        other: 1.0,
+        p_is_beta2: false,
+        circle: false,
+        beta2: 0.0,
+    };
+    let mut hb = AutonomousHb::new(sys, HbSettings::default()).unwrap();
+    let (lambda, phi) = critical_eigenpair(hb.system_mut(), &[0.0, 0.0], 0.0).unwrap();
+    let hopf = HopfPoint {
+        y: vec![0.0, 0.0],
+        p: 0.0,
+        omega: lambda.im,
+        phi,
+    };
+    let start = hopf_start(&mut hb, &hopf, 1e-3).unwrap();
+    let branch = continue_branch(
+        &mut hb,
+        start,
+        &ContinuationSettings {
+            ds: 0.01,
+            ds_max: 0.05,
+            p_min: -1.0,
+            p_max: 0.5,
+            corrector: tight(),
+            ..Default::default()
+        },
+        |_| ControlFlow::Continue(()),
+    )
+    .unwrap();
+    let fold = &branch.folds[0];
+    let l = hb.layout();
+    let rho = |x: &[f64]| {
+        let (a, b) = (l.cos(x, 1), l.sin(x, 1));
+        0.5 * (a[0] * a[0] + b[0] * b[0] + a[1] * a[1] + b[1] * b[1])
+    };
+    let st = settings(Window {
+        p1_min: -1.0,
+        p1_max: 0.0,
+        p2_min: 0.0,
+        p2_max: 2.0,
+    });
+    let mut pt = fold_at(&mut hb, &fold.x, None, fold.p, 1.0, &st).unwrap();
+    let sign = pt.cusp_coefficient.unwrap().signum();
+    for beta1 in [-0.25, -0.2, -0.15, -0.1, -0.05] {
+        pt = fold_at(&mut hb, &pt.x, Some(&pt.null_vector), beta1, pt.p2, &st).unwrap();
+        let b2 = (4.0 * S * beta1).sqrt();
+        assert!(
+            (pt.p2 - b2).abs() < 1e-8,
+            "β₁ = {beta1}: β₂ = {}, closed form {b2}",
+            pt.p2
+        );
+        assert!((rho(&pt.x) + b2 / (2.0 * S)).abs() < 1e-8);
+        assert_eq!(pt.cusp_coefficient.unwrap().signum(), sign);
+    }
+    // A guess of the wrong length is refused, not a panic.
+    assert!(matches!(
+        fold_at(&mut hb, &pt.x[1..], None, -0.1, 0.6, &st),
+        Err(TwoParamError::Dimension { .. })
+    ));
 }
 
 impl SecondParameter for Duffing {
