@@ -148,6 +148,12 @@ enum Command {
         /// `analysis.flutter_speeds`, else about the flutter speed found by a search].
         #[arg(long, value_name = "A:B")]
         speeds: Option<String>,
+        /// The balance of the fold curve.
+        #[arg(long, value_enum, default_value = "classical")]
+        method: HbMethod,
+        /// Harmonics of the AFT balance (default 3; only with --method aft).
+        #[arg(long)]
+        harmonics: Option<usize>,
         #[arg(long)]
         json: bool,
         /// Write map.json, map_hopf.csv, map_fold.csv and the plot map.png/map.svg into DIR.
@@ -430,6 +436,8 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
             param,
             range,
             speeds,
+            method,
+            harmonics,
             json,
             out,
         } => {
@@ -447,7 +455,20 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
                 }
             };
             let claimed = claim(out.as_deref())?;
-            let result = map::map(&case, &map::MapSettings::new(&param, range, speeds))?;
+            let mut settings = map::MapSettings::new(&param, range, speeds);
+            settings.method = match method {
+                HbMethod::Classical => stallflutter::analysis::lco::Method::Classical,
+                HbMethod::Aft => stallflutter::analysis::lco::Method::Aft,
+            };
+            if let Some(h) = harmonics {
+                usage_ensure!(
+                    settings.method == stallflutter::analysis::lco::Method::Aft,
+                    "--harmonics {h}: only with --method aft (the classical HB has one)"
+                );
+                usage_ensure!(h >= 1, "--harmonics {h}: need at least 1");
+                settings.harmonics = h;
+            }
+            let result = map::map(&case, &settings)?;
             if json {
                 print_json(so, &result)?;
             } else {

@@ -2,9 +2,11 @@
 //! curve in (root angle, U) lands on the edge θ₀ = θ, its speed and frequency must be those
 //! that the flutter sweep with bisection finds at θ₀ = θ independently.
 
+use stallflutter::analysis::aft::{aft_branch, AftSettings};
 use stallflutter::analysis::calibrate::apply;
 use stallflutter::analysis::flutter::{self, FlutterSettings};
 use stallflutter::analysis::harmonic_balance::{classical_branch, ClassicalSettings};
+use stallflutter::analysis::lco::Method;
 use stallflutter::analysis::map::{flutter_map, fold_map, MapSettings, SpecialKind};
 use stallflutter::analysis::statics;
 use stallflutter::case::{self, Case};
@@ -329,59 +331,144 @@ fn criticality_at_one_degree_agrees_with_the_hb_branch() {
     assert_eq!(last.criticality, expected);
 }
 
-/// First fold speed of the one-parameter classical branch at root angle `theta`.
-fn hb_fold(case: &Case, theta: f64, speeds: (f64, f64)) -> f64 {
+/// Every fold speed of the one-parameter classical branch at root angle `theta` (none where
+/// the branch has no Hopf start or no fold).
+fn hb_folds(case: &Case, theta: f64, speeds: (f64, f64)) -> Vec<f64> {
     let c = apply(case, &[(KEY.to_string(), format!("{theta:?}"))]).unwrap();
     let settings = ClassicalSettings {
         speed_range: speeds,
         ..ClassicalSettings::default()
     };
-    let br = classical_branch(&Wing::new(&c).unwrap(), &settings).unwrap();
-    br.folds[0].speed_m_s
-}
-
-/// Issue 14, item 3: the fold curve of the classical LCO branch in (θ₀, U), continued from
-/// the branch's fold at θ₀ = 0 by the fold system of `cycle_fold`, lands at θ₀ = 0.5, 1 and
-/// 1.5° on the fold that the one-parameter branch finds there independently.
-fn check_folds(case: &Case, angles: &[f64]) {
-    let speeds = (1.0, 45.0);
-    for &theta in angles {
-        let f = fold_map(case, &MapSettings::new(KEY, (0.0, theta), speeds)).unwrap();
-        let (first, last) = (&f.points[0], f.points.last().unwrap());
-        assert!(
-            (last.param - theta).abs() < 1e-12,
-            "θ₀ = {theta}: {}",
-            f.stop
-        );
-        let u = hb_fold(case, theta, speeds);
-        eprintln!(
-            "θ₀ = {theta}: fold curve {} m/s, branch {u} m/s",
-            last.speed_m_s
-        );
-        assert!(
-            (last.speed_m_s - u).abs() < 1e-6,
-            "θ₀ = {theta}: fold curve {} m/s, branch {u} m/s",
-            last.speed_m_s
-        );
-        if theta == 0.5 {
-            let u0 = hb_fold(case, 0.0, speeds);
-            assert!(
-                (first.speed_m_s - u0).abs() < 1e-6,
-                "{} vs {u0}",
-                first.speed_m_s
-            );
-        }
+    match classical_branch(&Wing::new(&c).unwrap(), &settings) {
+        Ok(br) => br.folds.iter().map(|f| f.speed_m_s).collect(),
+        Err(_) => Vec::new(),
     }
 }
 
-/// On `tang-dowell` the fold curve continued from θ₀ = 0 turns back in θ₀ between 1° and
-/// 1.5° (it leaves through θ₀ = 0), so 1.5° is not reached from 0: not checked here (open).
+/// Issue 14, item 3: the fold curve of the classical LCO branch in (θ₀, U) over 0–3°,
+/// continued from the branch's fold at θ₀ = 0 by the fold system (`fold_at`, natural
+/// continuation in θ₀, pseudo-arclength through turning points), has a point on every fold
+/// that the one-parameter branch finds independently (continuation in U, fold by the sign
+/// change of dU/ds) at θ₀ = 0, 0.25, …, 3°, to 1e-6 m/s; and it is a sequence of monotone
+/// pieces in θ₀ that turn only at reported turning points, none shorter than the jump across
+/// a non-smooth point (no doubling back).
+fn check_folds(case: &Case, at_least: usize) {
+    let speeds = (1.0, 45.0);
+    let mut settings = MapSettings::new(KEY, (0.0, 3.0), speeds);
+    let stations: Vec<f64> = (0..=12).map(|i| 0.25 * i as f64).collect();
+    settings.fold_stations = stations.clone();
+    let t = std::time::Instant::now();
+    let f = fold_map(case, &settings).unwrap();
+    eprintln!(
+        "fold curve: {} points in {:.2} s, stop: {}",
+        f.points.len(),
+        t.elapsed().as_secs_f64(),
+        f.stop
+    );
+    for sp in &f.special_points {
+        eprintln!("  {} at θ₀ = {}, U = {}", sp.kind, sp.param, sp.speed_m_s);
+    }
+    let mut checked = 0;
+    for &theta in &stations {
+        for u in hb_folds(case, theta, speeds) {
+            let on: Vec<f64> = f
+                .points
+                .iter()
+                .filter(|p| p.param == theta)
+                .map(|p| p.speed_m_s)
+                .collect();
+            eprintln!("θ₀ = {theta}: branch fold {u} m/s, fold curve {on:?}");
+            assert!(
+                on.iter().any(|v| (v - u).abs() < 1e-6),
+                "θ₀ = {theta}: branch fold {u} m/s, fold curve {on:?} ({})",
+                f.stop
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= at_least, "{checked} folds checked");
+    // Monotone pieces: the direction in θ₀ reverses only at reported turning points.
+    let steps: Vec<f64> = f
+        .points
+        .windows(2)
+        .map(|w| w[1].param - w[0].param)
+        .collect();
+    assert!(steps.iter().all(|d| *d != 0.0));
+    let mut ends = vec![0usize];
+    for (i, w) in steps.windows(2).enumerate() {
+        if w[0] * w[1] < 0.0 {
+            ends.push(i + 1);
+        }
+    }
+    let turning = f
+        .special_points
+        .iter()
+        .filter(|s| s.kind == SpecialKind::FoldTurningPointParam)
+        .count();
+    assert!(
+        ends.len() - 1 <= turning,
+        "{} reversals, {turning} turning points",
+        ends.len() - 1
+    );
+    for w in ends.windows(2) {
+        let span = (f.points[w[1]].param - f.points[w[0]].param).abs();
+        assert!(
+            span > 5e-3,
+            "a piece of {span}° from θ₀ = {}",
+            f.points[w[0]].param
+        );
+    }
+}
+
 #[test]
 fn fold_curve_meets_the_folds_of_the_hb_branches() {
-    check_folds(&Case::tang_dowell(), &[0.5, 1.0]);
+    // The branch has a fold at 0, 0.25, …, 1.75° (no Hopf point from 2° on).
+    check_folds(&Case::tang_dowell(), 8);
 }
 
 #[test]
 fn fold_curve_meets_the_folds_of_the_hb_branches_reference_case() {
-    check_folds(&Case::tang_dowell_reference(), &[0.5, 1.0, 1.5]);
+    check_folds(&Case::tang_dowell_reference(), 7);
+}
+
+/// Issue 14, item 3 (AFT): the fold curve of the AFT balance (3 harmonics, the full model)
+/// in (θ₀, U), continued from the AFT branch's fold at θ₀ = 0, has a point on the fold that
+/// the one-parameter AFT branch finds independently at θ₀ = 0.5 and 1°, to 1e-6 m/s.
+#[test]
+fn aft_fold_curve_meets_the_folds_of_the_aft_branches() {
+    let case = Case::tang_dowell();
+    let speeds = (1.0, 45.0);
+    let mut settings = MapSettings::new(KEY, (0.0, 1.0), speeds);
+    settings.method = Method::Aft;
+    settings.fold_stations = vec![0.5, 1.0];
+    let t = std::time::Instant::now();
+    let f = fold_map(&case, &settings).unwrap();
+    eprintln!(
+        "AFT fold curve: {} points in {:.1} s, stop: {}",
+        f.points.len(),
+        t.elapsed().as_secs_f64(),
+        f.stop
+    );
+    for theta in [0.5, 1.0] {
+        let c = apply(&case, &[(KEY.to_string(), format!("{theta:?}"))]).unwrap();
+        let aft = AftSettings {
+            speed_range: speeds,
+            floquet_labels: false,
+            ..AftSettings::default()
+        };
+        let br = aft_branch(&Wing::new(&c).unwrap(), &aft).unwrap();
+        let u = br.folds[0].speed_m_s;
+        let on: Vec<f64> = f
+            .points
+            .iter()
+            .filter(|p| p.param == theta)
+            .map(|p| p.speed_m_s)
+            .collect();
+        eprintln!("θ₀ = {theta}: AFT branch fold {u} m/s, fold curve {on:?}");
+        assert!(
+            on.iter().any(|v| (v - u).abs() < 1e-6),
+            "θ₀ = {theta}: AFT branch fold {u} m/s, fold curve {on:?} ({})",
+            f.stop
+        );
+    }
 }

@@ -691,6 +691,14 @@ pub struct AftBranch {
     pub fold_orbits: Vec<Vec<f64>>,
     /// Number of states of the model (n of the HB layout).
     pub n_states: usize,
+    /// The balance's settings (harmonics, samples, phase condition, amplitude probe).
+    pub hb_settings: HbSettings,
+    /// Per-state scales sᵢ of the vector field ([`WingHb::state_scale`]).
+    pub state_scale: Vec<f64>,
+    /// ω_ref (rad/s) of the row weights ([`WingHb::omega_ref`]).
+    pub omega_ref: f64,
+    /// Arclength scales of the unknowns the branch was continued with.
+    pub unknown_scale: Vec<f64>,
 }
 
 impl AftBranch {
@@ -789,7 +797,7 @@ pub fn aft_branch_full(wing: &Arc<Wing>, settings: &AftSettings) -> Result<AftBr
 
     let system = WingHb::new(hopf.model.clone(), state_scale.clone(), hopf.omega)?;
     let hbs = hb_settings(&hopf.model, &probes, h, settings.samples);
-    let mut hb = AutonomousHb::new(system, hbs)?;
+    let mut hb = AutonomousHb::new(system, hbs.clone())?;
     let layout = hb.layout();
     let samples = hb.samples();
 
@@ -814,6 +822,7 @@ pub fn aft_branch_full(wing: &Arc<Wing>, settings: &AftSettings) -> Result<AftBr
     if cont.scale_x.is_empty() {
         cont.scale_x = unknown_scales(layout, &state_scale, hopf.omega);
     }
+    let unknown_scale = cont.scale_x.clone();
     let mut formulation = AftLco {
         hb,
         model: hopf.model.clone(),
@@ -874,6 +883,10 @@ pub fn aft_branch_full(wing: &Arc<Wing>, settings: &AftSettings) -> Result<AftBr
         orbits: points.into_iter().map(|p| p.0).collect(),
         fold_orbits: folds.into_iter().map(|f| f.0).collect(),
         n_states: layout.n,
+        hb_settings: hbs,
+        state_scale,
+        omega_ref: hopf.omega,
+        unknown_scale,
     })
 }
 

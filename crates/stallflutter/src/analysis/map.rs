@@ -22,7 +22,7 @@ use faer::reborrow::ReborrowMut;
 use faer::{Mat, MatMut};
 use serde::Serialize;
 
-use crate::analysis::aft::WingHb;
+use crate::analysis::aft::{aft_branch_full, AftSettings, WingHb};
 use crate::analysis::calibrate::apply;
 use crate::analysis::flutter::{self, FlutterSettings};
 use crate::analysis::harmonic_balance::{
@@ -34,9 +34,9 @@ use crate::case::Case;
 use crate::model::{Model, Wing};
 use crate::nl::continuation::Problem;
 use crate::nl::{
-    fold_curve, hopf_curve_near, static_fold_curve, ContinuationSettings, CurveSettings,
-    CurveStart, CurveStop, Edge, FoldStart, HbSystem, NewtonSettings, Parameter, SecondParameter,
-    SpecialPoint, StartDirection, Window,
+    fold_at, fold_curve, hopf_curve_near, static_fold_curve, AutonomousHb, ContinuationSettings,
+    CurveSettings, CurveStart, CurveStop, Edge, FoldStart, HbSystem, NewtonSettings, Parameter,
+    SecondParameter, SpecialPoint, StartDirection, Window,
 };
 
 /// Settings of a map: the key, its range, the speed window and the continuation.
@@ -61,6 +61,13 @@ pub struct MapSettings {
     /// Step (in the balance's unknowns, ∞-norm) of the differences of the classical HB
     /// Jacobian along the fold's null vector (fold curve only).
     pub fold_derivative_step: f64,
+    /// Key values at which the fold curve must have a point (its natural steps land on
+    /// them), e.g. the angles of one-parameter branches to compare with; may be empty.
+    pub fold_stations: Vec<f64>,
+    /// The balance whose fold curve is traced: the classical HB (spec §6.3a) or AFT (§6.3b).
+    pub method: lco::Method,
+    /// Harmonics of the AFT balance (`method` = AFT only).
+    pub harmonics: usize,
 }
 
 impl MapSettings {
@@ -79,6 +86,9 @@ impl MapSettings {
             ds_max: 0.05,
             max_points: 400,
             fold_derivative_step: 1e-5,
+            fold_stations: Vec::new(),
+            method: lco::Method::Classical,
+            harmonics: 3,
         }
     }
 }
@@ -303,14 +313,30 @@ pub enum MapError {
 /// is reported as a generalized Hopf point (see [`flutter_map`]).
 const GH_FRACTION: f64 = 1e-3;
 
-/// Points of one fold-curve segment (see [`fold_map`]).
-const SEGMENT_POINTS: usize = 40;
-/// Segments of one fold curve.
-const MAX_SEGMENTS: usize = 200;
 /// The jump in the key past a non-smooth point of the fold curve, as a fraction of the range.
 const NONSMOOTH_JUMP: f64 = 2e-3;
-/// Restarts from the one-parameter branch past a non-smooth point, each twice as far.
-const RESTARTS: usize = 5;
+/// The predictor error (U in units of the speed window, the unknowns in their scales) that
+/// the fold curve's step control aims at: the points are finer where the curve bends.
+const FOLD_PREDICTOR_TARGET: f64 = 1e-2;
+/// A step whose predictor error exceeds this many targets is redone shorter (it may have
+/// landed on another fold of the branch).
+const FOLD_PREDICTOR_REJECT: f64 = 5.0;
+/// Restarts from the one-parameter branch past a corner, each twice as far.
+const RESTARTS: usize = 4;
+/// Smallest natural step in the key (fraction of the range) before a jump or a turn.
+const FOLD_MIN_STEP: f64 = 1e-5;
+/// A jump across a non-smooth point may move the fold speed by at most this fraction of the
+/// speed window (else it landed on another fold).
+const FOLD_JUMP_SPEED: f64 = 1e-2;
+/// The fold meets the Hopf curve (its cycle shrinks to the equilibrium, a generalized Hopf
+/// point) once its amplitude is below this fraction of the start's...
+const FOLD_AMPLITUDE_FLOOR: f64 = 1e-2;
+/// ...or the curve stops below this fraction (the fold system degenerates as A → 0).
+const FOLD_AMPLITUDE_NEAR_HOPF: f64 = 0.2;
+/// Pseudo-arclength points allowed to pass a turning point of the fold curve in the key.
+const TURN_POINTS: usize = 60;
+/// Newton iterations of a correction onto the fold curve at fixed key value.
+const FOLD_CORRECTOR_ITERATIONS: usize = 10;
 
 /// Models for the last few key values.
 const CACHE: usize = 4;
@@ -711,6 +737,8 @@ pub struct MapFoldPoint {
 pub enum FoldStop {
     /// The one-parameter branch at the start has no genuine fold in the speed window.
     NoFold {
+        /// The balance ("classical" or "aft").
+        method: lco::Method,
         /// The dotted case key.
         key: String,
         /// Its value at the start.
@@ -728,10 +756,10 @@ pub enum FoldStop {
     MaxPoints {
         /// The budget.
         max_points: usize,
-        /// Segments traced.
+        /// Monotone pieces traced.
         segments: usize,
     },
-    /// The continuation could not go on from (param, U) and no restart was found.
+    /// The continuation could not go on from (param, U): no step, jump or turn converged.
     Stuck {
         /// The dotted case key.
         key: String,
@@ -742,12 +770,17 @@ pub enum FoldStop {
         /// Why (the solver's message with its residual).
         reason: String,
     },
-    /// The curve stalled at a non-smooth point within one jump of the window's edge.
-    StalledAtEdge {
+    /// The fold's cycle shrank towards the equilibrium: the curve meets the Hopf curve (at
+    /// a generalized Hopf point, where the LCO branch's fold is born).
+    MeetsHopf {
         /// The dotted case key.
         key: String,
-        /// Key value where it stalled.
+        /// Key value of the last point.
         param: f64,
+        /// Its fold speed (m/s).
+        speed_m_s: f64,
+        /// Its amplitude (mid-span RMS, mm).
+        amplitude_mm: f64,
     },
     /// The fold curve could not be started or traced at all.
     Failed(String),
@@ -756,9 +789,14 @@ pub enum FoldStop {
 impl std::fmt::Display for FoldStop {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            FoldStop::NoFold { key, value, speeds } => write!(
+            FoldStop::NoFold {
+                method,
+                key,
+                value,
+                speeds,
+            } => write!(
                 f,
-                "the classical branch at {key} = {value} has no fold in {}–{} m/s",
+                "the {method} branch at {key} = {value} has no fold in {}–{} m/s",
                 speeds.0, speeds.1
             ),
             FoldStop::LeftWindow { edge } => write!(f, "left the window through {edge}"),
@@ -767,7 +805,7 @@ impl std::fmt::Display for FoldStop {
                 segments,
             } => write!(
                 f,
-                "point budget of {max_points} used up ({segments} segments)"
+                "point budget of {max_points} used up ({segments} monotone pieces)"
             ),
             FoldStop::Stuck {
                 key,
@@ -775,15 +813,20 @@ impl std::fmt::Display for FoldStop {
                 speed_m_s,
                 reason,
             } => {
-                write!(f, "no restart past {key} = {param}")?;
+                write!(f, "stuck at {key} = {param}")?;
                 if let Some(u) = speed_m_s {
                     write!(f, ", U = {u} m/s")?;
                 }
                 write!(f, ": {reason}")
             }
-            FoldStop::StalledAtEdge { key, param } => write!(
+            FoldStop::MeetsHopf {
+                key,
+                param,
+                speed_m_s,
+                amplitude_mm,
+            } => write!(
                 f,
-                "stalled at {key} = {param} (non-smooth), within a jump of the window's edge"
+                "the cycle shrinks to the equilibrium (A = {amplitude_mm:.4} mm) at {key} = {param}, U = {speed_m_s} m/s: the fold meets the Hopf curve"
             ),
             FoldStop::Failed(reason) => write!(f, "no fold curve: {reason}"),
         }
@@ -935,6 +978,14 @@ fn branch_fold(
 /// the low end of the key's range, with cusps, turning points and the window exit.
 pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
     check_settings(settings)?;
+    match settings.method {
+        lco::Method::Classical => classical_fold_map(case, settings),
+        lco::Method::Aft => aft_fold_map(case, settings),
+    }
+}
+
+/// [`fold_map`] of the classical balance.
+fn classical_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
     let (k0, _) = settings.range;
     let (u0, u1) = settings.speeds;
     let Some((mut hb, hopf_hz, x, uf)) = branch_fold(case, settings, k0)? else {
@@ -942,6 +993,7 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
             points: Vec::new(),
             special_points: Vec::new(),
             stop: FoldStop::NoFold {
+                method: lco::Method::Classical,
                 key: settings.key.clone(),
                 value: k0,
                 speeds: (u0, u1),
@@ -985,209 +1037,480 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
         .fold(0.0, f64::max);
     let corrector = &mut curve_settings.continuation.corrector;
     corrector.abs_tol = corrector.abs_tol.max(10.0 * floor);
-    let mut start = FoldStart {
-        x,
-        p1: k0,
-        p2: uf,
-        direction: StartDirection::IncreasingP,
+    corrector.max_iterations = FOLD_CORRECTOR_ITERATIONS;
+    // The restart past a corner: the one-parameter branch's first genuine fold.
+    let mut restart = |at: f64| {
+        branch_fold(case, settings, at)
+            .ok()
+            .flatten()
+            .map(|(_, _, x, u)| (x, u))
     };
+    let (pts, special_points, stop) =
+        follow_fold(&mut family, &x, uf, &curve_settings, settings, &mut restart)?;
+    Ok(fold_curve_result(&family, &pts, special_points, stop))
+}
+
+/// The map's fold curve from the points of the generic core.
+fn fold_curve_result<P: FoldFamily>(
+    family: &P,
+    pts: &[crate::nl::FoldPoint],
+    special_points: Vec<MapSpecialPoint>,
+    stop: FoldStop,
+) -> MapFoldCurve {
+    let points = pts
+        .iter()
+        .map(|p| MapFoldPoint {
+            param: p.p1,
+            speed_m_s: p.p2,
+            amplitude_mm: p.amplitude * 1e3,
+            frequency_hz: family.frequency_hz(&p.x),
+        })
+        .collect();
+    MapFoldCurve {
+        points,
+        special_points,
+        stop,
+    }
+}
+
+/// [`fold_map`] of the AFT balance: started from the first genuine fold of the one-parameter
+/// AFT branch at the low end of the key's range, the family the Hopf curve's (the wing's
+/// vector field in the key and U) under the branch's harmonic balance.
+fn aft_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
+    let (k0, _) = settings.range;
+    let (u0, u1) = settings.speeds;
+    let start_case = key_value(case, &settings.key, k0)?;
+    let wing = Arc::new(Wing::new(&start_case).map_err(flutter::FlutterError::from)?);
+    let aft_settings = AftSettings {
+        harmonics: settings.harmonics,
+        speed_range: settings.speeds,
+        floquet_labels: false,
+        ..AftSettings::default()
+    };
+    let br = aft_branch_full(&wing, &aft_settings)?;
+    // The restart past a corner: the one-parameter AFT branch's first genuine fold.
+    let mut restart = |at: f64| {
+        let c = key_value(case, &settings.key, at).ok()?;
+        let w = Arc::new(Wing::new(&c).ok()?);
+        let b = aft_branch_full(&w, &aft_settings).ok()?;
+        Some((
+            b.fold_orbits.first()?.clone(),
+            b.lco.folds.first()?.speed_m_s,
+        ))
+    };
+    let (Some(x), Some(fold)) = (br.fold_orbits.first(), br.lco.folds.first()) else {
+        return Ok(MapFoldCurve {
+            points: Vec::new(),
+            special_points: Vec::new(),
+            stop: FoldStop::NoFold {
+                method: lco::Method::Aft,
+                key: settings.key.clone(),
+                value: k0,
+                speeds: (u0, u1),
+            },
+        });
+    };
+    let uf = fold.speed_m_s;
+    let system = WingFamily {
+        base: case.clone(),
+        key: settings.key.clone(),
+        speed: uf,
+        scale: br.state_scale.clone(),
+        omega_ref: br.omega_ref,
+        cache: Vec::new(),
+    };
+    let mut family =
+        AutonomousHb::new(system, br.hb_settings.clone()).map_err(|e| MapError::Aft(e.into()))?;
+    let mut curve_settings = CurveSettings {
+        state_scale: br.unknown_scale.clone(),
+        derivative_step: settings.fold_derivative_step,
+        ..curve_settings(settings)
+    };
+    // The branch's own corrector tolerance (its rows are scaled to O(1)).
+    curve_settings.continuation.corrector = NewtonSettings {
+        max_iterations: FOLD_CORRECTOR_ITERATIONS,
+        ..aft_settings.continuation.corrector
+    };
+    let (pts, special_points, stop) =
+        follow_fold(&mut family, x, uf, &curve_settings, settings, &mut restart)?;
+    Ok(fold_curve_result(&family, &pts, special_points, stop))
+}
+
+/// A balance of the wing (classical or AFT) as a problem in p = the key's value with U as
+/// the second parameter, as [`follow_fold`] traces its fold.
+trait FoldFamily: Problem + SecondParameter {
+    /// Frequency (Hz) of the cycle with unknowns `x`.
+    fn frequency_hz(&self, x: &[f64]) -> f64;
+}
+
+impl FoldFamily for ClassicalFamily {
+    fn frequency_hz(&self, x: &[f64]) -> f64 {
+        self.probe.unpack(x, self.speed).frequency_hz()
+    }
+}
+
+impl FoldFamily for AutonomousHb<WingFamily> {
+    fn frequency_hz(&self, x: &[f64]) -> f64 {
+        x[self.layout().coeff_len()] / (2.0 * std::f64::consts::PI)
+    }
+}
+
+/// The fold curve of `family` from its fold `x` at (range.0, `uf`): the points, the special
+/// points and why it ended (see the comments inside).
+#[allow(clippy::type_complexity)]
+fn follow_fold<P: FoldFamily>(
+    family: &mut P,
+    x: &[f64],
+    uf: f64,
+    curve_settings: &CurveSettings,
+    settings: &MapSettings,
+    restart: &mut dyn FnMut(f64) -> Option<(Vec<f64>, f64)>,
+) -> Result<(Vec<crate::nl::FoldPoint>, Vec<MapSpecialPoint>, FoldStop), MapError> {
+    let (u0, u1) = settings.speeds;
     // The stall's describing function is not smooth where a strip's peak α reaches the
-    // breakpoint, so the fold system's steps collapse there. The curve is traced in segments:
-    // a segment that stops making progress in the key is cut where it stalled and the next
-    // one starts a small jump further on (corrected onto the fold at that key value), the
-    // place reported as "fold-nonsmooth".
+    // breakpoint: the fold system's Jacobian (R_xx) is unbounded there and pseudo-arclength
+    // steps collapse. So the curve is followed by natural continuation in the key, corrected
+    // at fixed key value (`fold_at`), with a secant predictor and the step set by the
+    // predictor's error (finer where the curve bends). Where no step of the smallest size
+    // converges, the curve is either at a non-smooth point (a small jump on converges:
+    // "fold-nonsmooth") or turns back in the key (a cusp: pseudo-arclength passes it and the
+    // natural continuation resumes the other way, a new monotone piece).
     let (k0, k1) = settings.range;
-    let jump = NONSMOOTH_JUMP * (k1 - k0);
-    let segment_budget = SEGMENT_POINTS.min(settings.max_points);
-    let mut segment_settings = curve_settings.clone();
-    segment_settings.continuation.max_points = segment_budget;
-    let mut raw: Vec<crate::nl::FoldPoint> = Vec::new();
+    let span = k1 - k0;
+    let jump = NONSMOOTH_JUMP * span;
+    let (h_min, h_max) = (FOLD_MIN_STEP * span, settings.ds_max * span);
+    let mut h = (settings.ds * span).clamp(h_min, h_max);
+    let scale = curve_settings.state_scale.clone();
+    let mut stations: Vec<f64> = settings
+        .fold_stations
+        .iter()
+        .copied()
+        .filter(|s| *s > k0 && *s < k1)
+        .collect();
+    stations.sort_by(f64::total_cmp);
+    let first = fold_at(&mut *family, x, None, k0, uf, curve_settings)?;
+    let a0 = first.amplitude;
+    let mut pts: Vec<crate::nl::FoldPoint> = vec![first];
+    let mut secant_from = 0usize;
+    let mut dir = 1.0_f64;
     let mut special_points = Vec::new();
-    let mut segments = 0usize;
+    let mut pieces = 1usize;
+    let mark = |kind: SpecialKind, p: &crate::nl::FoldPoint| MapSpecialPoint {
+        kind,
+        param: p.p1,
+        speed_m_s: p.p2,
+        edge: None,
+        direction: None,
+    };
+    let key = settings.key.clone();
     let stop = loop {
-        let curve = match fold_curve(&mut family, &start, &segment_settings) {
-            Ok(c) => c,
-            Err(e) if raw.is_empty() => return Err(e.into()),
-            // A restart from the last fold did not converge (past a corner of the branch the
-            // fold moves by more than the jump): restart from the one-parameter branch's own
-            // fold at that key value, further on each time.
-            Err(e) => {
-                let forward = matches!(start.direction, StartDirection::IncreasingP);
-                let last = raw.last().expect("checked non-empty").p1;
-                let mut found = None;
+        if pts.len() >= settings.max_points {
+            break FoldStop::MaxPoints {
+                max_points: settings.max_points,
+                segments: pieces,
+            };
+        }
+        let last = pts.last().expect("the curve has its start").clone();
+        // The next target: one step on, clamped to the next station and the window's edge.
+        let edge = if dir > 0.0 { k1 } else { k0 };
+        let mut target = last.p1 + dir * h;
+        if let Some(s) = stations
+            .iter()
+            .copied()
+            .filter(|s| (s - last.p1) * dir > 0.0)
+            .min_by(|a, b| (a - last.p1).abs().total_cmp(&(b - last.p1).abs()))
+        {
+            if (target - s) * dir >= 0.0 {
+                target = s;
+            }
+        }
+        let at_edge = (target - edge) * dir >= 0.0;
+        if at_edge {
+            target = edge;
+        }
+        let pred = predict(&pts[secant_from..], target);
+        let corrected = fold_at(
+            &mut *family,
+            &pred.x,
+            Some(&pred.null_vector),
+            target,
+            pred.p2,
+            curve_settings,
+        );
+        let error = corrected
+            .as_ref()
+            .ok()
+            .map(|pt| predictor_error(pt, &pred, &scale, u1 - u0));
+        match (corrected, error) {
+            (Ok(pt), Some(err)) if err <= FOLD_PREDICTOR_REJECT * FOLD_PREDICTOR_TARGET => {
+                if pt.p2 < u0 || pt.p2 > u1 {
+                    let name = if pt.p2 < u0 { "speed-min" } else { "speed-max" };
+                    special_points.push(MapSpecialPoint {
+                        edge: Some(name.to_string()),
+                        direction: Some(plane_direction(&last, &pt)),
+                        ..mark(SpecialKind::FoldWindowExit, &last)
+                    });
+                    break FoldStop::LeftWindow { edge: name };
+                }
+                let grow = (FOLD_PREDICTOR_TARGET / err.max(1e-300))
+                    .sqrt()
+                    .clamp(0.5, 2.0);
+                h = (h * grow).clamp(h_min, h_max);
+                if pts.len() - secant_from >= 2 {
+                    let before = &pts[pts.len() - 2];
+                    if (last.p2 - before.p2) * (pt.p2 - last.p2) < 0.0 {
+                        special_points.push(mark(SpecialKind::FoldTurningPointSpeed, &last));
+                    }
+                }
+                let done = at_edge;
+                let small = pt.amplitude < FOLD_AMPLITUDE_FLOOR * a0;
+                pts.push(pt);
+                let end = pts.last().expect("just pushed");
+                if done {
+                    special_points.push(MapSpecialPoint {
+                        edge: Some(if dir > 0.0 { "param-max" } else { "param-min" }.into()),
+                        direction: Some(plane_direction(&last, end)),
+                        ..mark(SpecialKind::FoldWindowExit, end)
+                    });
+                    break FoldStop::LeftWindow {
+                        edge: if dir > 0.0 { "param-max" } else { "param-min" },
+                    };
+                }
+                if small {
+                    break FoldStop::MeetsHopf {
+                        key,
+                        param: end.p1,
+                        speed_m_s: end.p2,
+                        amplitude_mm: end.amplitude * 1e3,
+                    };
+                }
+                continue;
+            }
+            _ if h > h_min => {
+                h = (h * 0.25).max(h_min);
+                continue;
+            }
+            (result, _) => {
+                let reason = match result {
+                    Err(e) => e.to_string(),
+                    Ok(_) => "the predictor missed the curve at the smallest step".to_string(),
+                };
+                // A non-smooth point: a small jump on lands on the curve again.
+                let target = (last.p1 + dir * jump).clamp(k0, k1);
+                if target != last.p1 {
+                    let pred = predict(&pts[secant_from..], target);
+                    if let Ok(pt) = fold_at(
+                        &mut *family,
+                        &pred.x,
+                        Some(&pred.null_vector),
+                        target,
+                        pred.p2,
+                        curve_settings,
+                    ) {
+                        if (pt.p2 - last.p2).abs() <= FOLD_JUMP_SPEED * (u1 - u0)
+                            && pt.p2 >= u0
+                            && pt.p2 <= u1
+                        {
+                            special_points.push(mark(SpecialKind::FoldNonsmooth, &last));
+                            pts.push(pt);
+                            h = jump.clamp(h_min, h_max);
+                            // A new secant after the kink.
+                            secant_from = secant_from.max(pts.len() - 1);
+                            continue;
+                        }
+                    }
+                }
+                // Past a corner of the branch the fold moves by more than a jump: restart
+                // from the one-parameter branch's own fold, further on each time.
+                let mut resumed = None;
                 let mut step = jump;
                 for _ in 0..RESTARTS {
                     step *= 2.0;
-                    let at = if forward { last + step } else { last - step };
+                    let at = last.p1 + dir * step;
                     if at > k1 || at < k0 {
                         break;
                     }
-                    if let Ok(Some((_, _, x, u))) = branch_fold(case, settings, at) {
-                        found = Some((at, x, u));
+                    let Some((xr, ur)) = restart(at) else {
+                        continue;
+                    };
+                    if (ur - last.p2).abs() > FOLD_JUMP_SPEED * (u1 - u0) {
+                        continue;
+                    }
+                    if let Ok(pt) = fold_at(&mut *family, &xr, None, at, ur, curve_settings) {
+                        resumed = Some(pt);
                         break;
                     }
                 }
-                let Some((at, x, u)) = found else {
-                    break FoldStop::Stuck {
-                        key: settings.key.clone(),
-                        param: start.p1,
-                        speed_m_s: None,
-                        reason: e.to_string(),
+                if let Some(pt) = resumed {
+                    special_points.push(mark(SpecialKind::FoldNonsmooth, &last));
+                    pts.push(pt);
+                    h = jump.clamp(h_min, h_max);
+                    secant_from = pts.len() - 1;
+                    continue;
+                }
+                if last.amplitude < FOLD_AMPLITUDE_NEAR_HOPF * a0 {
+                    break FoldStop::MeetsHopf {
+                        key,
+                        param: last.p1,
+                        speed_m_s: last.p2,
+                        amplitude_mm: last.amplitude * 1e3,
                     };
-                };
-                let restart = FoldStart {
-                    x,
-                    p1: at,
-                    p2: u,
-                    direction: start.direction.clone(),
-                };
-                match fold_curve(&mut family, &restart, &segment_settings) {
-                    Ok(c) => {
-                        start = restart;
-                        c
+                }
+                // A turning point in the key: pass it by pseudo-arclength, resume the other way.
+                match turn(&mut *family, &last, dir, jump, &curve_settings) {
+                    Some((mut through, sps)) => {
+                        special_points.extend(sps);
+                        // Up to the extreme on this piece, the rest a new piece.
+                        let extreme = through
+                            .iter()
+                            .enumerate()
+                            .max_by(|a, b| (a.1.p1 * dir).total_cmp(&(b.1.p1 * dir)))
+                            .map(|(i, _)| i)
+                            .expect("a turn has points");
+                        let mut edge_p1 = last.p1;
+                        let mut kept = Vec::new();
+                        for p in through.drain(..=extreme) {
+                            if (p.p1 - edge_p1) * dir > 0.0 {
+                                edge_p1 = p.p1;
+                                kept.push(p);
+                            }
+                        }
+                        pts.extend(kept);
+                        secant_from = pts.len() - 1;
+                        dir = -dir;
+                        let mut edge_p1 = pts.last().expect("non-empty").p1;
+                        for p in through {
+                            if (p.p1 - edge_p1) * dir > 0.0 {
+                                edge_p1 = p.p1;
+                                pts.push(p);
+                            }
+                        }
+                        pieces += 1;
+                        h = jump.clamp(h_min, h_max);
+                        continue;
                     }
-                    Err(e) => {
+                    None => {
                         break FoldStop::Stuck {
-                            key: settings.key.clone(),
-                            param: at,
-                            speed_m_s: None,
-                            reason: e.to_string(),
+                            key,
+                            param: last.p1,
+                            speed_m_s: Some(last.p2),
+                            reason,
                         }
                     }
                 }
             }
-        };
-        let exit_edge = match curve.stop {
-            CurveStop::LeftWindow { edge } => Some(edge),
-            _ => None,
-        };
-        let done = exit_edge.is_some();
-        let mut pts = curve.points;
-        // Cut a stalled tail: the points after which the key moved less than a millionth of
-        // its range. A segment that ran out of points while progressing is continued from
-        // its last point, without a jump.
-        let mut stalled = matches!(curve.stop, CurveStop::StepTooSmall { .. });
-        if !done {
-            let last_p = pts.last().map_or(start.p1, |p| p.p1);
-            let keep = pts
-                .iter()
-                .position(|p| (p.p1 - last_p).abs() < 1e-6 * (k1 - k0))
-                .map_or(pts.len(), |i| i + 1)
-                .max(1);
-            stalled |= keep < pts.len();
-            pts.truncate(keep);
         }
-        // A continuation from the last point starts with that point again.
-        if raw
-            .last()
-            .zip(pts.first())
-            .is_some_and(|(a, b)| a.p1 == b.p1 && a.p2 == b.p2)
-        {
-            pts.remove(0);
-        }
-        segments += 1;
-        special_points.extend(
-            curve
-                .special
-                .iter()
-                .filter(|sp| {
-                    let (p, _) = sp.parameters();
-                    done || pts
-                        .last()
-                        .is_none_or(|l| (p - start.p1) * (l.p1 - p) >= 0.0)
-                })
-                .map(|sp| {
-                    let mut sp = special_point(sp);
-                    sp.kind = sp.kind.on_fold_curve();
-                    sp
-                }),
-        );
-        raw.extend(pts);
-        if let Some(edge) = exit_edge {
-            break FoldStop::LeftWindow {
-                edge: edge_name(edge),
-            };
-        }
-        if raw.len() >= settings.max_points || segments >= MAX_SEGMENTS {
-            break FoldStop::MaxPoints {
-                max_points: settings.max_points,
-                segments,
-            };
-        }
-        let last = raw.last().expect("a segment has its start point");
-        // Onward in the direction the segment made progress (at a stall the tangent itself
-        // may have flipped, and a restart along it would retrace the curve).
-        let forward = if last.p1 != start.p1 {
-            last.p1 > start.p1
-        } else {
-            matches!(start.direction, StartDirection::IncreasingP)
-        };
-        if !stalled {
-            // A hundredth of a jump on: the corrector at fixed key value needs a point that
-            // is not already a solution to the working precision.
-            let on = 1e-2 * jump;
-            start = FoldStart {
-                x: last.x.clone(),
-                p1: if forward {
-                    (last.p1 + on).min(k1)
-                } else {
-                    (last.p1 - on).max(k0)
-                },
-                p2: last.p2,
-                direction: if forward {
-                    StartDirection::IncreasingP
-                } else {
-                    StartDirection::DecreasingP
-                },
-            };
-            continue;
-        }
-        let next = if forward {
-            last.p1 + jump
-        } else {
-            last.p1 - jump
-        };
-        if next > k1 || next < k0 {
-            break FoldStop::StalledAtEdge {
-                key: settings.key.clone(),
-                param: last.p1,
-            };
-        }
-        special_points.push(MapSpecialPoint {
-            kind: SpecialKind::FoldNonsmooth,
-            param: last.p1,
-            speed_m_s: last.p2,
-            edge: None,
-            direction: None,
-        });
-        start = FoldStart {
-            x: last.x.clone(),
-            p1: next,
-            p2: last.p2,
-            direction: if forward {
-                StartDirection::IncreasingP
-            } else {
-                StartDirection::DecreasingP
-            },
-        };
     };
-    let points = raw
-        .iter()
-        .map(|p| {
-            let hp = hb.unpack(&p.x, p.p2);
-            MapFoldPoint {
-                param: p.p1,
-                speed_m_s: p.p2,
-                amplitude_mm: p.amplitude * 1e3,
-                frequency_hz: hp.frequency_hz(),
+    Ok((pts, special_points, stop))
+}
+
+/// The secant predictor of the fold at key value `target` from the last two points of `run`
+/// (the last point alone when there is one).
+fn predict(run: &[crate::nl::FoldPoint], target: f64) -> crate::nl::FoldPoint {
+    let b = run.last().expect("a run has a point");
+    let mut p = b.clone();
+    p.p1 = target;
+    if run.len() >= 2 {
+        let a = &run[run.len() - 2];
+        if a.p1 != b.p1 {
+            let t = (target - b.p1) / (b.p1 - a.p1);
+            let ext = |va: f64, vb: f64| vb + t * (vb - va);
+            p.p2 = ext(a.p2, b.p2);
+            for (i, v) in p.x.iter_mut().enumerate() {
+                *v = ext(a.x[i], b.x[i]);
             }
+            for (i, v) in p.null_vector.iter_mut().enumerate() {
+                *v = ext(a.null_vector[i], b.null_vector[i]);
+            }
+        }
+    }
+    p
+}
+
+/// The predictor's error: U in units of the speed window `du`, the unknowns in `scale`.
+fn predictor_error(
+    pt: &crate::nl::FoldPoint,
+    pred: &crate::nl::FoldPoint,
+    scale: &[f64],
+    du: f64,
+) -> f64 {
+    pt.x.iter()
+        .zip(&pred.x)
+        .zip(scale)
+        .map(|((a, b), s)| (a - b).abs() / s)
+        .fold((pt.p2 - pred.p2).abs() / du, f64::max)
+}
+
+/// Unit (d key, dU) from `a` to `b` (plain units).
+fn plane_direction(a: &crate::nl::FoldPoint, b: &crate::nl::FoldPoint) -> [f64; 2] {
+    let (d1, d2) = (b.p1 - a.p1, b.p2 - a.p2);
+    let norm = d1.hypot(d2);
+    if norm > 0.0 {
+        [d1 / norm, d2 / norm]
+    } else {
+        [0.0, 0.0]
+    }
+}
+
+/// Pass a turning point of the fold curve in the key by pseudo-arclength (`fold_curve`) from
+/// `last`, heading `dir` (±1): the points after `last` up to the first that has come back a
+/// `jump` from the curve's extreme in the key, and the cusp and turning points on the way;
+/// `None` when the curve does not come back within [`TURN_POINTS`] points.
+fn turn<P: Problem + SecondParameter>(
+    family: &mut P,
+    last: &crate::nl::FoldPoint,
+    dir: f64,
+    jump: f64,
+    settings: &CurveSettings,
+) -> Option<(Vec<crate::nl::FoldPoint>, Vec<MapSpecialPoint>)> {
+    let mut s = settings.clone();
+    s.continuation.max_points = TURN_POINTS;
+    s.continuation.corrector.max_iterations = 15;
+    let start = FoldStart {
+        x: last.x.clone(),
+        p1: last.p1,
+        p2: last.p2,
+        direction: if dir > 0.0 {
+            StartDirection::IncreasingP
+        } else {
+            StartDirection::DecreasingP
+        },
+    };
+    let curve = fold_curve(family, &start, &s).ok()?;
+    let mut extreme = last.p1;
+    let mut back = None;
+    for (i, p) in curve.points.iter().enumerate().skip(1) {
+        if (p.p1 - extreme) * dir > 0.0 {
+            extreme = p.p1;
+        } else if (extreme - p.p1) * dir > jump {
+            back = Some(i);
+            break;
+        }
+    }
+    let through: Vec<crate::nl::FoldPoint> = curve.points[1..=back?].to_vec();
+    let (lo, hi) = through
+        .iter()
+        .fold((last.p2, last.p2), |(a, b), p| (a.min(p.p2), b.max(p.p2)));
+    let special = curve
+        .special
+        .iter()
+        .filter(|sp| {
+            matches!(
+                sp,
+                SpecialPoint::Cusp { refined: true, .. } | SpecialPoint::TurningPoint { .. }
+            )
+        })
+        .filter(|sp| {
+            let (p1, p2) = sp.parameters();
+            (p1 - last.p1) * dir >= 0.0 && p2 >= lo && p2 <= hi
+        })
+        .map(|sp| {
+            let mut out = special_point(sp);
+            out.kind = out.kind.on_fold_curve();
+            out
         })
         .collect();
-    Ok(MapFoldCurve {
-        points,
-        special_points,
-        stop,
-    })
+    Some((through, special))
 }
 
 /// The whole map: the Hopf curve ([`flutter_map`]) and the fold curve of the classical LCO
