@@ -12,9 +12,11 @@
 //!
 //! Along the Hopf curve: the criticality from l₁ ([`criticality`]), generalized Hopf points,
 //! the divergence (static fold) curve through the zero-Hopf point. [`fold_map`]: the fold
-//! curve of the classical LCO branch (spec §6.3a) by the fold system of `cycle_fold`, in
-//! segments across the non-smooth points of the stall's describing function. Not here yet
-//! (see the issue): the AFT fold curve and mode-crossing branch switching.
+//! curve of the LCO branch, classical (spec §6.3a) or AFT (§6.3b), by the fold system of
+//! `cycle_fold` corrected at fixed key value (`fold_at`) in natural continuation across the
+//! non-smooth points of the stall's describing function, with pseudo-arclength only through
+//! its turning points in the key. Not here yet (see the issue): mode-crossing branch
+//! switching.
 
 use std::sync::Arc;
 
