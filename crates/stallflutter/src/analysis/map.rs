@@ -261,8 +261,11 @@ pub struct MapResult {
     /// The divergence curve through the Hopf curve's zero-Hopf point, both ways from it (empty
     /// when the Hopf curve meets none in the window).
     pub divergence_curve: Vec<MapDivergencePoint>,
-    /// The fold curve of the classical LCO branch ([`fold_map`]; empty from [`flutter_map`]).
+    /// The fold curve of the LCO branch ([`fold_map`]; empty from [`flutter_map`]).
     pub fold_curve: Vec<MapFoldPoint>,
+    /// The balance of the fold curve ("classical" or "aft"; `None` from [`flutter_map`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fold_method: Option<lco::Method>,
     /// Why the fold curve ended, or why there is none (`None` from [`flutter_map`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fold_stop: Option<FoldStop>,
@@ -337,6 +340,10 @@ const FOLD_AMPLITUDE_FLOOR: f64 = 1e-2;
 const FOLD_AMPLITUDE_NEAR_HOPF: f64 = 0.2;
 /// Pseudo-arclength points allowed to pass a turning point of the fold curve in the key.
 const TURN_POINTS: usize = 60;
+/// The AFT fold system's difference step, in steps of the classical one (see [`fold_map`]).
+const AFT_DERIVATIVE_STEP_FACTOR: f64 = 100.0;
+/// Newton iterations of a correction onto the AFT fold curve at fixed key value.
+const AFT_CORRECTOR_ITERATIONS: usize = 30;
 /// Newton iterations of a correction onto the fold curve at fixed key value.
 const FOLD_CORRECTOR_ITERATIONS: usize = 10;
 
@@ -629,6 +636,7 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
         stop,
         divergence_curve,
         fold_curve: Vec::new(),
+        fold_method: None,
         fold_stop: None,
     })
 }
@@ -719,7 +727,7 @@ pub fn criticality(l1: Option<f64>) -> &'static str {
 
 // ------------------------------------------------------------- fold curve of the LCO branch
 
-/// One point of the fold curve of the classical LCO branch: the speed at which the
+/// One point of the fold curve of the LCO branch: the speed at which the
 /// branch turns back in U at this key value, with the cycle there.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapFoldPoint {
@@ -841,7 +849,7 @@ impl Serialize for FoldStop {
     }
 }
 
-/// The fold curve of the classical LCO branch in (key, U) and how it ended.
+/// The fold curve of the LCO branch in (key, U) and how it ended.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapFoldCurve {
     /// The curve from the branch's first fold at the low end of the key's range.
@@ -975,9 +983,13 @@ fn branch_fold(
         .map(|(_, x, u)| (hb.clone(), hopf.frequency_hz, x.clone(), *u)))
 }
 
-/// The fold curve of the classical LCO branch in (key, U) (`cycle_fold` on the
-/// balance of spec §6.3a), started from the first genuine fold of the one-parameter branch at
-/// the low end of the key's range, with cusps, turning points and the window exit.
+/// The fold curve of the LCO branch in (key, U) (the fold system of `cycle_fold` on the
+/// classical balance of spec §6.3a or the AFT balance of §6.3b, `settings.method`), started
+/// from the first genuine fold of the one-parameter branch at the low end of the key's
+/// range: monotone pieces in the key (natural continuation corrected by `fold_at`, jumps or
+/// restarts from the one-parameter branch across non-smooth points, pseudo-arclength through
+/// turning points), with cusps, turning points, the non-smooth corners, the window exit and
+/// the typed reason it ended.
 pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
     check_settings(settings)?;
     match settings.method {
@@ -1123,14 +1135,17 @@ fn aft_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
     };
     let mut family =
         AutonomousHb::new(system, br.hb_settings.clone()).map_err(|e| MapError::Aft(e.into()))?;
+    // The AFT Jacobian jumps where a time sample crosses a stall breakpoint: its differences
+    // along φ are taken over a longer step than the classical balance's, which smooths them,
+    // and the corrector (the branch's own tolerance: rows scaled to O(1)) gets more
+    // iterations, as its convergence is then linear.
     let mut curve_settings = CurveSettings {
         state_scale: br.unknown_scale.clone(),
-        derivative_step: settings.fold_derivative_step,
+        derivative_step: AFT_DERIVATIVE_STEP_FACTOR * settings.fold_derivative_step,
         ..curve_settings(settings)
     };
-    // The branch's own corrector tolerance (its rows are scaled to O(1)).
     curve_settings.continuation.corrector = NewtonSettings {
-        max_iterations: FOLD_CORRECTOR_ITERATIONS,
+        max_iterations: AFT_CORRECTOR_ITERATIONS,
         ..aft_settings.continuation.corrector
     };
     let (pts, special_points, stop) =
@@ -1359,7 +1374,7 @@ fn follow_fold<P: FoldFamily>(
                     };
                 }
                 // A turning point in the key: pass it by pseudo-arclength, resume the other way.
-                match turn(&mut *family, &last, dir, jump, &curve_settings) {
+                match turn(&mut *family, &last, dir, jump, curve_settings) {
                     Some((mut through, sps)) => {
                         special_points.extend(sps);
                         // Up to the extreme on this piece, the rest a new piece.
@@ -1515,11 +1530,12 @@ fn turn<P: Problem + SecondParameter>(
     Some((through, special))
 }
 
-/// The whole map: the Hopf curve ([`flutter_map`]) and the fold curve of the classical LCO
-/// branch ([`fold_map`]) with the special points of both. A fold curve that cannot be traced
+/// The whole map: the Hopf curve ([`flutter_map`]) and the fold curve of the LCO branch
+/// ([`fold_map`], of the balance `settings.method`) with the special points of both. A fold curve that cannot be traced
 /// (e.g. no LCO branch) leaves the Hopf curve standing and says why in `fold_stop`.
 pub fn map(case: &Case, settings: &MapSettings) -> Result<MapResult, MapError> {
     let mut r = flutter_map(case, settings)?;
+    r.fold_method = Some(settings.method);
     match fold_map(case, settings) {
         Ok(f) => {
             r.fold_curve = f.points;
@@ -1563,7 +1579,8 @@ pub fn table(r: &MapResult) -> String {
     if !r.fold_curve.is_empty() {
         let _ = writeln!(
             s,
-            "Fold curve of the classical LCO branch in ({}, U):",
+            "Fold curve of the {} LCO branch in ({}, U):",
+            r.fold_method.unwrap_or(lco::Method::Classical),
             r.key
         );
         let _ = writeln!(
