@@ -454,7 +454,6 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
                     }
                 }
             };
-            let claimed = claim(out.as_deref())?;
             let mut settings = map::MapSettings::new(&param, range, speeds);
             settings.method = match method {
                 HbMethod::Classical => stallflutter::analysis::lco::Method::Classical,
@@ -468,6 +467,7 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
                 usage_ensure!(h >= 1, "--harmonics {h}: need at least 1");
                 settings.harmonics = h;
             }
+            let claimed = claim(out.as_deref())?;
             let result = map::map(&case, &settings)?;
             if json {
                 print_json(so, &result)?;

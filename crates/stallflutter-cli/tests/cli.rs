@@ -371,6 +371,12 @@ fn map_json_meets_the_flutter_command_and_rejects_bad_input() {
     for (args, needle) in [
         (vec!["--range", "1:0"], "--range"),
         (vec!["--range", "0:1", "--speeds", "45"], "--speeds"),
+        // The classical balance has one harmonic; an AFT balance needs at least one.
+        (vec!["--range", "0:1", "--harmonics", "2"], "--harmonics"),
+        (
+            vec!["--range", "0:1", "--method", "aft", "--harmonics", "0"],
+            "--harmonics",
+        ),
     ] {
         let mut all = vec!["map", "--param", "environment.root_angle_deg"];
         all.extend(args);
