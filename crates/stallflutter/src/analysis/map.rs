@@ -306,6 +306,9 @@ pub enum MapError {
     /// The two-parameter continuation failed.
     #[error("Hopf curve: {0}")]
     Curve(#[from] crate::nl::TwoParamError),
+    /// The fold curve could not be started on the one-parameter branch's fold.
+    #[error("fold curve: {0}")]
+    FoldCurve(crate::nl::TwoParamError),
     /// The wing's vector field (the AFT system) could not be built.
     #[error("AFT system: {0}")]
     Aft(#[from] crate::analysis::aft::AftError),
@@ -1205,7 +1208,8 @@ fn follow_fold<P: FoldFamily>(
         .filter(|s| *s > k0 && *s < k1)
         .collect();
     stations.sort_by(f64::total_cmp);
-    let first = fold_at(&mut *family, x, None, k0, uf, curve_settings)?;
+    let first =
+        fold_at(&mut *family, x, None, k0, uf, curve_settings).map_err(MapError::FoldCurve)?;
     let a0 = first.amplitude;
     let mut pts: Vec<crate::nl::FoldPoint> = vec![first];
     let mut secant_from = 0usize;
