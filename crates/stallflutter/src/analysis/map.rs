@@ -12,9 +12,11 @@
 //!
 //! Along the Hopf curve: the criticality from l₁ ([`criticality`]), generalized Hopf points,
 //! the divergence (static fold) curve through the zero-Hopf point. [`fold_map`]: the fold
-//! curve of the classical LCO branch (spec §6.3a) by the fold system of `cycle_fold`, in
-//! segments across the non-smooth points of the stall's describing function. Not here yet
-//! (see the issue): the AFT fold curve and mode-crossing branch switching.
+//! curve of the LCO branch, classical (spec §6.3a) or AFT (§6.3b), by the fold system of
+//! `cycle_fold` corrected at fixed key value (`fold_at`) in natural continuation across the
+//! non-smooth points of the stall's describing function, with pseudo-arclength only through
+//! its turning points in the key. Not here yet (see the issue): mode-crossing branch
+//! switching.
 
 use std::sync::Arc;
 
@@ -22,7 +24,7 @@ use faer::reborrow::ReborrowMut;
 use faer::{Mat, MatMut};
 use serde::Serialize;
 
-use crate::analysis::aft::WingHb;
+use crate::analysis::aft::{aft_branch_full, AftSettings, WingHb};
 use crate::analysis::calibrate::apply;
 use crate::analysis::flutter::{self, FlutterSettings};
 use crate::analysis::harmonic_balance::{
@@ -34,9 +36,9 @@ use crate::case::Case;
 use crate::model::{Model, Wing};
 use crate::nl::continuation::Problem;
 use crate::nl::{
-    fold_curve, hopf_curve_near, static_fold_curve, ContinuationSettings, CurveSettings,
-    CurveStart, CurveStop, Edge, FoldStart, HbSystem, NewtonSettings, Parameter, SecondParameter,
-    SpecialPoint, StartDirection, Window,
+    fold_at, fold_curve, hopf_curve_near, static_fold_curve, AutonomousHb, ContinuationSettings,
+    CurveSettings, CurveStart, CurveStop, Edge, FoldStart, HbSystem, NewtonSettings, Parameter,
+    SecondParameter, SpecialPoint, StartDirection, Window,
 };
 
 /// Settings of a map: the key, its range, the speed window and the continuation.
@@ -61,6 +63,13 @@ pub struct MapSettings {
     /// Step (in the balance's unknowns, ∞-norm) of the differences of the classical HB
     /// Jacobian along the fold's null vector (fold curve only).
     pub fold_derivative_step: f64,
+    /// Key values at which the fold curve must have a point (its natural steps land on
+    /// them), e.g. the angles of one-parameter branches to compare with; may be empty.
+    pub fold_stations: Vec<f64>,
+    /// The balance whose fold curve is traced: the classical HB (spec §6.3a) or AFT (§6.3b).
+    pub method: lco::Method,
+    /// Harmonics of the AFT balance (`method` = AFT only).
+    pub harmonics: usize,
 }
 
 impl MapSettings {
@@ -79,6 +88,9 @@ impl MapSettings {
             ds_max: 0.05,
             max_points: 400,
             fold_derivative_step: 1e-5,
+            fold_stations: Vec::new(),
+            method: lco::Method::Classical,
+            harmonics: 3,
         }
     }
 }
@@ -115,18 +127,113 @@ pub struct MapDivergencePoint {
     pub speed_m_s: f64,
 }
 
+/// The kind of a special point of the map, serialised (and displayed) as its kebab-case
+/// name: the Hopf curve's without a prefix, the fold curve's prefixed "fold-" (except the
+/// cusp, which only a fold curve has), the divergence curve's prefixed "divergence-".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SpecialKind {
+    /// Hopf curve: l₁ changes sign through zero (Bautin point): the Hopf bifurcation turns
+    /// from sub- to supercritical.
+    GeneralizedHopf,
+    /// Hopf curve: l₁ changes sign by a jump (through a pole, across a stall breakpoint),
+    /// not through zero.
+    L1SignJump,
+    /// Hopf curve: the curve turns back in the key (beyond it this mode does not flutter).
+    TurningPointParam,
+    /// Hopf curve: the curve turns back in U (a lowest or highest flutter speed).
+    TurningPointSpeed,
+    /// Hopf curve: the static equilibrium folds; beyond it the curve is the flutter
+    /// condition of the other, unphysical sheet of equilibria.
+    ZeroHopf,
+    /// Hopf curve: it leaves the window (`edge`, `direction` say where and whither).
+    WindowExit,
+    /// Fold curve: two folds of the LCO branch merge (the hysteresis is born or dies).
+    Cusp,
+    /// Fold curve: it turns back in the key.
+    FoldTurningPointParam,
+    /// Fold curve: it turns back in U.
+    FoldTurningPointSpeed,
+    /// Fold curve: it leaves the window.
+    FoldWindowExit,
+    /// Fold curve: a non-smooth point of the stall's describing function (a strip's peak α
+    /// at the breakpoint), where the curve was continued across by a restart ([`fold_map`]).
+    FoldNonsmooth,
+    /// Divergence curve: a cusp of the static fold.
+    DivergenceCusp,
+    /// Divergence curve: it turns back in the key.
+    DivergenceTurningPointParam,
+    /// Divergence curve: it turns back in U.
+    DivergenceTurningPointSpeed,
+    /// Divergence curve: it leaves the window.
+    DivergenceWindowExit,
+}
+
+impl SpecialKind {
+    /// The kebab-case name (as in JSON).
+    pub fn as_str(self) -> &'static str {
+        use SpecialKind::*;
+        match self {
+            GeneralizedHopf => "generalized-hopf",
+            L1SignJump => "l1-sign-jump",
+            TurningPointParam => "turning-point-param",
+            TurningPointSpeed => "turning-point-speed",
+            ZeroHopf => "zero-hopf",
+            WindowExit => "window-exit",
+            Cusp => "cusp",
+            FoldTurningPointParam => "fold-turning-point-param",
+            FoldTurningPointSpeed => "fold-turning-point-speed",
+            FoldWindowExit => "fold-window-exit",
+            FoldNonsmooth => "fold-nonsmooth",
+            DivergenceCusp => "divergence-cusp",
+            DivergenceTurningPointParam => "divergence-turning-point-param",
+            DivergenceTurningPointSpeed => "divergence-turning-point-speed",
+            DivergenceWindowExit => "divergence-window-exit",
+        }
+    }
+
+    /// The same kind on the fold curve (Hopf-curve kinds that a fold curve has).
+    fn on_fold_curve(self) -> SpecialKind {
+        use SpecialKind::*;
+        match self {
+            TurningPointParam => FoldTurningPointParam,
+            TurningPointSpeed => FoldTurningPointSpeed,
+            WindowExit => FoldWindowExit,
+            k => k,
+        }
+    }
+
+    /// The same kind on the divergence curve.
+    fn on_divergence_curve(self) -> SpecialKind {
+        use SpecialKind::*;
+        match self {
+            TurningPointParam => DivergenceTurningPointParam,
+            TurningPointSpeed => DivergenceTurningPointSpeed,
+            WindowExit => DivergenceWindowExit,
+            Cusp => DivergenceCusp,
+            k => k,
+        }
+    }
+}
+
+/// Compare with a kebab-case name, e.g. `kind == "cusp"`.
+impl PartialEq<&str> for SpecialKind {
+    fn eq(&self, other: &&str) -> bool {
+        self.as_str() == *other
+    }
+}
+
+impl std::fmt::Display for SpecialKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// A special point of one of the map's curves.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapSpecialPoint {
-    /// Of the Hopf curve: "generalized-hopf", "l1-sign-jump" (l₁ changes sign by a jump,
-    /// not through zero),
-    /// "turning-point-param" (the curve turns back in the key: beyond it this mode does not
-    /// flutter), "turning-point-speed", "zero-hopf" (the static equilibrium folds: beyond it
-    /// the curve is the flutter condition of the other, unphysical sheet of equilibria),
-    /// "window-exit". Of the fold curve ([`map`]): "cusp", "fold-nonsmooth" (the curve was
-    /// restarted past a non-smooth point, [`fold_map`]), and the same turning points and
-    /// exit prefixed "fold-"; of the divergence curve, prefixed "divergence-".
-    pub kind: String,
+    /// What the point is (serialised as its kebab-case name, e.g. "generalized-hopf").
+    pub kind: SpecialKind,
     /// The key's value (case units).
     pub param: f64,
     /// Airspeed (m/s).
@@ -154,11 +261,14 @@ pub struct MapResult {
     /// The divergence curve through the Hopf curve's zero-Hopf point, both ways from it (empty
     /// when the Hopf curve meets none in the window).
     pub divergence_curve: Vec<MapDivergencePoint>,
-    /// The fold curve of the classical LCO branch ([`fold_map`]; empty from [`flutter_map`]).
+    /// The fold curve of the LCO branch ([`fold_map`]; empty from [`flutter_map`]).
     pub fold_curve: Vec<MapFoldPoint>,
+    /// The balance of the fold curve ("classical" or "aft"; `None` from [`flutter_map`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fold_method: Option<lco::Method>,
     /// Why the fold curve ended, or why there is none (`None` from [`flutter_map`]).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub fold_stop: Option<String>,
+    pub fold_stop: Option<FoldStop>,
 }
 
 /// Why a map could not be made.
@@ -196,6 +306,9 @@ pub enum MapError {
     /// The two-parameter continuation failed.
     #[error("Hopf curve: {0}")]
     Curve(#[from] crate::nl::TwoParamError),
+    /// The fold curve could not be started on the one-parameter branch's fold.
+    #[error("fold curve: {0}")]
+    FoldCurve(crate::nl::TwoParamError),
     /// The wing's vector field (the AFT system) could not be built.
     #[error("AFT system: {0}")]
     Aft(#[from] crate::analysis::aft::AftError),
@@ -208,14 +321,34 @@ pub enum MapError {
 /// is reported as a generalized Hopf point (see [`flutter_map`]).
 const GH_FRACTION: f64 = 1e-3;
 
-/// Points of one fold-curve segment (see [`fold_map`]).
-const SEGMENT_POINTS: usize = 40;
-/// Segments of one fold curve.
-const MAX_SEGMENTS: usize = 200;
 /// The jump in the key past a non-smooth point of the fold curve, as a fraction of the range.
 const NONSMOOTH_JUMP: f64 = 2e-3;
-/// Restarts from the one-parameter branch past a non-smooth point, each twice as far.
-const RESTARTS: usize = 5;
+/// The predictor error (U in units of the speed window, the unknowns in their scales) that
+/// the fold curve's step control aims at: the points are finer where the curve bends.
+const FOLD_PREDICTOR_TARGET: f64 = 1e-2;
+/// A step whose predictor error exceeds this many targets is redone shorter (it may have
+/// landed on another fold of the branch).
+const FOLD_PREDICTOR_REJECT: f64 = 5.0;
+/// Restarts from the one-parameter branch past a corner, each twice as far.
+const RESTARTS: usize = 4;
+/// Smallest natural step in the key (fraction of the range) before a jump or a turn.
+const FOLD_MIN_STEP: f64 = 1e-5;
+/// A jump across a non-smooth point may move the fold speed by at most this fraction of the
+/// speed window (else it landed on another fold).
+const FOLD_JUMP_SPEED: f64 = 1e-2;
+/// The fold meets the Hopf curve (its cycle shrinks to the equilibrium, a generalized Hopf
+/// point) once its amplitude is below this fraction of the start's...
+const FOLD_AMPLITUDE_FLOOR: f64 = 1e-2;
+/// ...or the curve stops below this fraction (the fold system degenerates as A → 0).
+const FOLD_AMPLITUDE_NEAR_HOPF: f64 = 0.2;
+/// Pseudo-arclength points allowed to pass a turning point of the fold curve in the key.
+const TURN_POINTS: usize = 60;
+/// The AFT fold system's difference step, in steps of the classical one (see [`fold_map`]).
+const AFT_DERIVATIVE_STEP_FACTOR: f64 = 100.0;
+/// Newton iterations of a correction onto the AFT fold curve at fixed key value.
+const AFT_CORRECTOR_ITERATIONS: usize = 30;
+/// Newton iterations of a correction onto the fold curve at fixed key value.
+const FOLD_CORRECTOR_ITERATIONS: usize = 10;
 
 /// Models for the last few key values.
 const CACHE: usize = 4;
@@ -440,7 +573,7 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
             } = sp
             {
                 if l1.abs() <= GH_FRACTION * typical {
-                    out.kind = "generalized-hopf".to_string();
+                    out.kind = SpecialKind::GeneralizedHopf;
                 }
             }
             out
@@ -494,7 +627,7 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
             }
             special_points.extend(c.special.iter().map(|sp| {
                 let mut sp = special_point(sp);
-                sp.kind = format!("divergence-{}", sp.kind);
+                sp.kind = sp.kind.on_divergence_curve();
                 sp
             }));
         }
@@ -506,6 +639,7 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
         stop,
         divergence_curve,
         fold_curve: Vec::new(),
+        fold_method: None,
         fold_stop: None,
     })
 }
@@ -523,15 +657,17 @@ fn edge_name(e: Edge) -> &'static str {
 fn special_point(s: &SpecialPoint) -> MapSpecialPoint {
     let (param, speed_m_s) = s.parameters();
     let (kind, edge, direction) = match s {
-        SpecialPoint::GeneralizedHopf { refined: true, .. } => ("generalized-hopf", None, None),
+        SpecialPoint::GeneralizedHopf { refined: true, .. } => {
+            (SpecialKind::GeneralizedHopf, None, None)
+        }
         // l₁ of the smooth model jumps across a stall breakpoint: not a zero.
-        SpecialPoint::GeneralizedHopf { .. } => ("l1-sign-jump", None, None),
-        SpecialPoint::ZeroHopf { .. } => ("zero-hopf", None, None),
-        SpecialPoint::Cusp { .. } => ("cusp", None, None),
+        SpecialPoint::GeneralizedHopf { .. } => (SpecialKind::L1SignJump, None, None),
+        SpecialPoint::ZeroHopf { .. } => (SpecialKind::ZeroHopf, None, None),
+        SpecialPoint::Cusp { .. } => (SpecialKind::Cusp, None, None),
         SpecialPoint::TurningPoint { parameter, .. } => (
             match parameter {
-                Parameter::P1 => "turning-point-param",
-                Parameter::P2 => "turning-point-speed",
+                Parameter::P1 => SpecialKind::TurningPointParam,
+                Parameter::P2 => SpecialKind::TurningPointSpeed,
             },
             None,
             None,
@@ -539,13 +675,13 @@ fn special_point(s: &SpecialPoint) -> MapSpecialPoint {
         SpecialPoint::WindowExit {
             edge, direction, ..
         } => (
-            "window-exit",
+            SpecialKind::WindowExit,
             Some(edge_name(*edge).to_string()),
             Some(*direction),
         ),
     };
     MapSpecialPoint {
-        kind: kind.to_string(),
+        kind,
         param,
         speed_m_s,
         edge,
@@ -594,7 +730,7 @@ pub fn criticality(l1: Option<f64>) -> &'static str {
 
 // ------------------------------------------------------------- fold curve of the LCO branch
 
-/// One point of the fold curve of the classical LCO branch: the speed at which the
+/// One point of the fold curve of the LCO branch: the speed at which the
 /// branch turns back in U at this key value, with the cycle there.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapFoldPoint {
@@ -608,7 +744,115 @@ pub struct MapFoldPoint {
     pub frequency_hz: f64,
 }
 
-/// The fold curve of the classical LCO branch in (key, U) and how it ended.
+/// Why the fold curve of the LCO branch ended, or why there is none; serialised as its
+/// text (the [`Display`](std::fmt::Display) form).
+#[derive(Debug, Clone, PartialEq)]
+pub enum FoldStop {
+    /// The one-parameter branch at the start has no genuine fold in the speed window.
+    NoFold {
+        /// The balance ("classical" or "aft").
+        method: lco::Method,
+        /// The dotted case key.
+        key: String,
+        /// Its value at the start.
+        value: f64,
+        /// Speed window (m/s).
+        speeds: (f64, f64),
+    },
+    /// The curve left the window through `edge` ("param-min", "param-max", "speed-min",
+    /// "speed-max").
+    LeftWindow {
+        /// The edge crossed.
+        edge: &'static str,
+    },
+    /// The point budget was used up.
+    MaxPoints {
+        /// The budget.
+        max_points: usize,
+        /// Monotone pieces traced.
+        segments: usize,
+    },
+    /// The continuation could not go on from (param, U): no step, jump or turn converged.
+    Stuck {
+        /// The dotted case key.
+        key: String,
+        /// Key value of the last point.
+        param: f64,
+        /// Speed of the last point (m/s), when known.
+        speed_m_s: Option<f64>,
+        /// Why (the solver's message with its residual).
+        reason: String,
+    },
+    /// The fold's cycle shrank towards the equilibrium: the curve meets the Hopf curve (at
+    /// a generalized Hopf point, where the LCO branch's fold is born).
+    MeetsHopf {
+        /// The dotted case key.
+        key: String,
+        /// Key value of the last point.
+        param: f64,
+        /// Its fold speed (m/s).
+        speed_m_s: f64,
+        /// Its amplitude (mid-span RMS, mm).
+        amplitude_mm: f64,
+    },
+    /// The fold curve could not be started or traced at all.
+    Failed(String),
+}
+
+impl std::fmt::Display for FoldStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FoldStop::NoFold {
+                method,
+                key,
+                value,
+                speeds,
+            } => write!(
+                f,
+                "the {method} branch at {key} = {value} has no fold in {}–{} m/s",
+                speeds.0, speeds.1
+            ),
+            FoldStop::LeftWindow { edge } => write!(f, "left the window through {edge}"),
+            FoldStop::MaxPoints {
+                max_points,
+                segments,
+            } => write!(
+                f,
+                "point budget of {max_points} used up ({segments} monotone pieces)"
+            ),
+            FoldStop::Stuck {
+                key,
+                param,
+                speed_m_s,
+                reason,
+            } => {
+                write!(f, "stuck at {key} = {param}")?;
+                if let Some(u) = speed_m_s {
+                    write!(f, ", U = {u} m/s")?;
+                }
+                write!(f, ": {reason}")
+            }
+            FoldStop::MeetsHopf {
+                key,
+                param,
+                speed_m_s,
+                amplitude_mm,
+            } => write!(
+                f,
+                "the cycle shrinks to the equilibrium (A = {amplitude_mm:.4} mm) at {key} = {param}, U = {speed_m_s} m/s: the fold meets the Hopf curve"
+            ),
+            FoldStop::Failed(reason) => write!(f, "no fold curve: {reason}"),
+        }
+    }
+}
+
+impl Serialize for FoldStop {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+/// The fold curve of the LCO branch in (key, U) and how it ended.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapFoldCurve {
     /// The curve from the branch's first fold at the low end of the key's range.
@@ -616,7 +860,7 @@ pub struct MapFoldCurve {
     /// Cusps (two folds merge: the hysteresis is born or dies), turning points, the exit.
     pub special_points: Vec<MapSpecialPoint>,
     /// Why the curve ended (or why there is none).
-    pub stop: String,
+    pub stop: FoldStop,
 }
 
 /// The classical HB balance (spec §6.3a) of the wing as a problem in p = the key's value
@@ -742,21 +986,35 @@ fn branch_fold(
         .map(|(_, x, u)| (hb.clone(), hopf.frequency_hz, x.clone(), *u)))
 }
 
-/// The fold curve of the classical LCO branch in (key, U) (`cycle_fold` on the
-/// balance of spec §6.3a), started from the first genuine fold of the one-parameter branch at
-/// the low end of the key's range, with cusps, turning points and the window exit.
+/// The fold curve of the LCO branch in (key, U) (the fold system of `cycle_fold` on the
+/// classical balance of spec §6.3a or the AFT balance of §6.3b, `settings.method`), started
+/// from the first genuine fold of the one-parameter branch at the low end of the key's
+/// range: monotone pieces in the key (natural continuation corrected by `fold_at`, jumps or
+/// restarts from the one-parameter branch across non-smooth points, pseudo-arclength through
+/// turning points), with cusps, turning points, the non-smooth corners, the window exit and
+/// the typed reason it ended.
 pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
     check_settings(settings)?;
+    match settings.method {
+        lco::Method::Classical => classical_fold_map(case, settings),
+        lco::Method::Aft => aft_fold_map(case, settings),
+    }
+}
+
+/// [`fold_map`] of the classical balance.
+fn classical_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
     let (k0, _) = settings.range;
     let (u0, u1) = settings.speeds;
     let Some((mut hb, hopf_hz, x, uf)) = branch_fold(case, settings, k0)? else {
         return Ok(MapFoldCurve {
             points: Vec::new(),
             special_points: Vec::new(),
-            stop: format!(
-                "the classical branch at {} = {k0} has no fold in {u0}–{u1} m/s",
-                settings.key
-            ),
+            stop: FoldStop::NoFold {
+                method: lco::Method::Classical,
+                key: settings.key.clone(),
+                value: k0,
+                speeds: (u0, u1),
+            },
         });
     };
     let n = hb.model.n_coords();
@@ -796,209 +1054,499 @@ pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
         .fold(0.0, f64::max);
     let corrector = &mut curve_settings.continuation.corrector;
     corrector.abs_tol = corrector.abs_tol.max(10.0 * floor);
-    let mut start = FoldStart {
-        x,
-        p1: k0,
-        p2: uf,
-        direction: StartDirection::IncreasingP,
+    corrector.max_iterations = FOLD_CORRECTOR_ITERATIONS;
+    // The restart past a corner: the one-parameter branch's first genuine fold.
+    let mut restart = |at: f64| {
+        branch_fold(case, settings, at)
+            .ok()
+            .flatten()
+            .map(|(_, _, x, u)| (x, u))
     };
-    // The stall's describing function is not smooth where a strip's peak α reaches the
-    // breakpoint, so the fold system's steps collapse there. The curve is traced in segments:
-    // a segment that stops making progress in the key is cut where it stalled and the next
-    // one starts a small jump further on (corrected onto the fold at that key value), the
-    // place reported as "fold-nonsmooth".
-    let (k0, k1) = settings.range;
-    let jump = NONSMOOTH_JUMP * (k1 - k0);
-    let segment_budget = SEGMENT_POINTS.min(settings.max_points);
-    let mut segment_settings = curve_settings.clone();
-    segment_settings.continuation.max_points = segment_budget;
-    let mut raw: Vec<crate::nl::FoldPoint> = Vec::new();
-    let mut special_points = Vec::new();
-    let mut segments = 0usize;
-    let stop = loop {
-        let curve = match fold_curve(&mut family, &start, &segment_settings) {
-            Ok(c) => c,
-            Err(e) if raw.is_empty() => return Err(e.into()),
-            // A restart from the last fold did not converge (past a corner of the branch the
-            // fold moves by more than the jump): restart from the one-parameter branch's own
-            // fold at that key value, further on each time.
-            Err(e) => {
-                let forward = matches!(start.direction, StartDirection::IncreasingP);
-                let last = raw.last().expect("checked non-empty").p1;
-                let mut found = None;
-                let mut step = jump;
-                for _ in 0..RESTARTS {
-                    step *= 2.0;
-                    let at = if forward { last + step } else { last - step };
-                    if at > k1 || at < k0 {
-                        break;
-                    }
-                    if let Ok(Some((_, _, x, u))) = branch_fold(case, settings, at) {
-                        found = Some((at, x, u));
-                        break;
-                    }
-                }
-                let Some((at, x, u)) = found else {
-                    break format!("no restart past {} = {}: {e}", settings.key, start.p1);
-                };
-                let restart = FoldStart {
-                    x,
-                    p1: at,
-                    p2: u,
-                    direction: start.direction.clone(),
-                };
-                match fold_curve(&mut family, &restart, &segment_settings) {
-                    Ok(c) => {
-                        start = restart;
-                        c
-                    }
-                    Err(e) => break format!("no restart past {} = {}: {e}", settings.key, at),
-                }
-            }
-        };
-        let done = matches!(curve.stop, CurveStop::LeftWindow { .. });
-        let mut pts = curve.points;
-        // Cut a stalled tail: the points after which the key moved less than a millionth of
-        // its range. A segment that ran out of points while progressing is continued from
-        // its last point, without a jump.
-        let mut stalled = matches!(curve.stop, CurveStop::StepTooSmall { .. });
-        if !done {
-            let last_p = pts.last().map_or(start.p1, |p| p.p1);
-            let keep = pts
-                .iter()
-                .position(|p| (p.p1 - last_p).abs() < 1e-6 * (k1 - k0))
-                .map_or(pts.len(), |i| i + 1)
-                .max(1);
-            stalled |= keep < pts.len();
-            pts.truncate(keep);
-        }
-        // A continuation from the last point starts with that point again.
-        if raw
-            .last()
-            .zip(pts.first())
-            .is_some_and(|(a, b)| a.p1 == b.p1 && a.p2 == b.p2)
-        {
-            pts.remove(0);
-        }
-        segments += 1;
-        special_points.extend(
-            curve
-                .special
-                .iter()
-                .filter(|sp| {
-                    let (p, _) = sp.parameters();
-                    done || pts
-                        .last()
-                        .is_none_or(|l| (p - start.p1) * (l.p1 - p) >= 0.0)
-                })
-                .map(special_point),
-        );
-        raw.extend(pts);
-        if done {
-            break stop_text(&curve.stop, settings);
-        }
-        if raw.len() >= settings.max_points || segments >= MAX_SEGMENTS {
-            break format!(
-                "point budget of {} used up ({segments} segments)",
-                settings.max_points
-            );
-        }
-        let last = raw.last().expect("a segment has its start point");
-        // Onward in the direction the segment made progress (at a stall the tangent itself
-        // may have flipped, and a restart along it would retrace the curve).
-        let forward = if last.p1 != start.p1 {
-            last.p1 > start.p1
-        } else {
-            matches!(start.direction, StartDirection::IncreasingP)
-        };
-        if !stalled {
-            // A hundredth of a jump on: the corrector at fixed key value needs a point that
-            // is not already a solution to the working precision.
-            let on = 1e-2 * jump;
-            start = FoldStart {
-                x: last.x.clone(),
-                p1: if forward {
-                    (last.p1 + on).min(k1)
-                } else {
-                    (last.p1 - on).max(k0)
-                },
-                p2: last.p2,
-                direction: if forward {
-                    StartDirection::IncreasingP
-                } else {
-                    StartDirection::DecreasingP
-                },
-            };
-            continue;
-        }
-        let next = if forward {
-            last.p1 + jump
-        } else {
-            last.p1 - jump
-        };
-        if next > k1 || next < k0 {
-            break format!(
-                "stalled at {} = {} (non-smooth), within a jump of the window's edge",
-                settings.key, last.p1
-            );
-        }
-        special_points.push(MapSpecialPoint {
-            kind: "nonsmooth".to_string(),
-            param: last.p1,
-            speed_m_s: last.p2,
-            edge: None,
-            direction: None,
-        });
-        start = FoldStart {
-            x: last.x.clone(),
-            p1: next,
-            p2: last.p2,
-            direction: if forward {
-                StartDirection::IncreasingP
-            } else {
-                StartDirection::DecreasingP
-            },
-        };
-    };
-    let points = raw
+    let (pts, special_points, stop) =
+        follow_fold(&mut family, &x, uf, &curve_settings, settings, &mut restart)?;
+    Ok(fold_curve_result(&family, &pts, special_points, stop))
+}
+
+/// The map's fold curve from the points of the generic core.
+fn fold_curve_result<P: FoldFamily>(
+    family: &P,
+    pts: &[crate::nl::FoldPoint],
+    special_points: Vec<MapSpecialPoint>,
+    stop: FoldStop,
+) -> MapFoldCurve {
+    let points = pts
         .iter()
-        .map(|p| {
-            let hp = hb.unpack(&p.x, p.p2);
-            MapFoldPoint {
-                param: p.p1,
-                speed_m_s: p.p2,
-                amplitude_mm: p.amplitude * 1e3,
-                frequency_hz: hp.frequency_hz(),
-            }
+        .map(|p| MapFoldPoint {
+            param: p.p1,
+            speed_m_s: p.p2,
+            amplitude_mm: p.amplitude * 1e3,
+            frequency_hz: family.frequency_hz(&p.x),
         })
         .collect();
-    Ok(MapFoldCurve {
+    MapFoldCurve {
         points,
         special_points,
         stop,
-    })
+    }
 }
 
-/// The whole map: the Hopf curve ([`flutter_map`]) and the fold curve of the classical LCO
-/// branch ([`fold_map`]) with the special points of both. A fold curve that cannot be traced
+/// [`fold_map`] of the AFT balance: started from the first genuine fold of the one-parameter
+/// AFT branch at the low end of the key's range, the family the Hopf curve's (the wing's
+/// vector field in the key and U) under the branch's harmonic balance.
+fn aft_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
+    let (k0, _) = settings.range;
+    let (u0, u1) = settings.speeds;
+    let start_case = key_value(case, &settings.key, k0)?;
+    let wing = Arc::new(Wing::new(&start_case).map_err(flutter::FlutterError::from)?);
+    let aft_settings = AftSettings {
+        harmonics: settings.harmonics,
+        speed_range: settings.speeds,
+        floquet_labels: false,
+        ..AftSettings::default()
+    };
+    let br = aft_branch_full(&wing, &aft_settings)?;
+    // The restart past a corner: the one-parameter AFT branch's first genuine fold.
+    let mut restart = |at: f64| {
+        let c = key_value(case, &settings.key, at).ok()?;
+        let w = Arc::new(Wing::new(&c).ok()?);
+        let b = aft_branch_full(&w, &aft_settings).ok()?;
+        Some((
+            b.fold_orbits.first()?.clone(),
+            b.lco.folds.first()?.speed_m_s,
+        ))
+    };
+    let (Some(x), Some(fold)) = (br.fold_orbits.first(), br.lco.folds.first()) else {
+        return Ok(MapFoldCurve {
+            points: Vec::new(),
+            special_points: Vec::new(),
+            stop: FoldStop::NoFold {
+                method: lco::Method::Aft,
+                key: settings.key.clone(),
+                value: k0,
+                speeds: (u0, u1),
+            },
+        });
+    };
+    let uf = fold.speed_m_s;
+    let system = WingFamily {
+        base: case.clone(),
+        key: settings.key.clone(),
+        speed: uf,
+        scale: br.state_scale.clone(),
+        omega_ref: br.omega_ref,
+        cache: Vec::new(),
+    };
+    let mut family =
+        AutonomousHb::new(system, br.hb_settings.clone()).map_err(|e| MapError::Aft(e.into()))?;
+    // The AFT Jacobian jumps where a time sample crosses a stall breakpoint: its differences
+    // along φ are taken over a longer step than the classical balance's, which smooths them,
+    // and the corrector (the branch's own tolerance: rows scaled to O(1)) gets more
+    // iterations, as its convergence is then linear.
+    let mut curve_settings = CurveSettings {
+        state_scale: br.unknown_scale.clone(),
+        derivative_step: AFT_DERIVATIVE_STEP_FACTOR * settings.fold_derivative_step,
+        ..curve_settings(settings)
+    };
+    curve_settings.continuation.corrector = NewtonSettings {
+        max_iterations: AFT_CORRECTOR_ITERATIONS,
+        ..aft_settings.continuation.corrector
+    };
+    let (pts, special_points, stop) =
+        follow_fold(&mut family, x, uf, &curve_settings, settings, &mut restart)?;
+    Ok(fold_curve_result(&family, &pts, special_points, stop))
+}
+
+/// A balance of the wing (classical or AFT) as a problem in p = the key's value with U as
+/// the second parameter, as [`follow_fold`] traces its fold.
+trait FoldFamily: Problem + SecondParameter {
+    /// Frequency (Hz) of the cycle with unknowns `x`.
+    fn frequency_hz(&self, x: &[f64]) -> f64;
+}
+
+impl FoldFamily for ClassicalFamily {
+    fn frequency_hz(&self, x: &[f64]) -> f64 {
+        self.probe.unpack(x, self.speed).frequency_hz()
+    }
+}
+
+impl FoldFamily for AutonomousHb<WingFamily> {
+    fn frequency_hz(&self, x: &[f64]) -> f64 {
+        x[self.layout().coeff_len()] / (2.0 * std::f64::consts::PI)
+    }
+}
+
+/// The fold curve of `family` from its fold `x` at (range.0, `uf`): the points, the special
+/// points and why it ended (see the comments inside).
+#[allow(clippy::type_complexity)]
+fn follow_fold<P: FoldFamily>(
+    family: &mut P,
+    x: &[f64],
+    uf: f64,
+    curve_settings: &CurveSettings,
+    settings: &MapSettings,
+    restart: &mut dyn FnMut(f64) -> Option<(Vec<f64>, f64)>,
+) -> Result<(Vec<crate::nl::FoldPoint>, Vec<MapSpecialPoint>, FoldStop), MapError> {
+    let (u0, u1) = settings.speeds;
+    // The stall's describing function is not smooth where a strip's peak α reaches the
+    // breakpoint: the fold system's Jacobian (R_xx) is unbounded there and pseudo-arclength
+    // steps collapse. So the curve is followed by natural continuation in the key, corrected
+    // at fixed key value (`fold_at`), with a secant predictor and the step set by the
+    // predictor's error (finer where the curve bends). Where no step of the smallest size
+    // converges, the curve is either at a non-smooth point (a small jump on converges:
+    // "fold-nonsmooth") or turns back in the key (a cusp: pseudo-arclength passes it and the
+    // natural continuation resumes the other way, a new monotone piece).
+    let (k0, k1) = settings.range;
+    let span = k1 - k0;
+    let jump = NONSMOOTH_JUMP * span;
+    let (h_min, h_max) = (FOLD_MIN_STEP * span, settings.ds_max * span);
+    let mut h = (settings.ds * span).clamp(h_min, h_max);
+    let scale = curve_settings.state_scale.clone();
+    let mut stations: Vec<f64> = settings
+        .fold_stations
+        .iter()
+        .copied()
+        .filter(|s| *s > k0 && *s < k1)
+        .collect();
+    stations.sort_by(f64::total_cmp);
+    let first =
+        fold_at(&mut *family, x, None, k0, uf, curve_settings).map_err(MapError::FoldCurve)?;
+    let a0 = first.amplitude;
+    let mut pts: Vec<crate::nl::FoldPoint> = vec![first];
+    let mut secant_from = 0usize;
+    let mut dir = 1.0_f64;
+    let mut special_points = Vec::new();
+    let mut pieces = 1usize;
+    let mark = |kind: SpecialKind, p: &crate::nl::FoldPoint| MapSpecialPoint {
+        kind,
+        param: p.p1,
+        speed_m_s: p.p2,
+        edge: None,
+        direction: None,
+    };
+    let key = settings.key.clone();
+    let stop = loop {
+        if pts.len() >= settings.max_points {
+            break FoldStop::MaxPoints {
+                max_points: settings.max_points,
+                segments: pieces,
+            };
+        }
+        let last = pts.last().expect("the curve has its start").clone();
+        // The next target: one step on, clamped to the next station and the window's edge.
+        let edge = if dir > 0.0 { k1 } else { k0 };
+        let mut target = last.p1 + dir * h;
+        if let Some(s) = stations
+            .iter()
+            .copied()
+            .filter(|s| (s - last.p1) * dir > 0.0)
+            .min_by(|a, b| (a - last.p1).abs().total_cmp(&(b - last.p1).abs()))
+        {
+            if (target - s) * dir >= 0.0 {
+                target = s;
+            }
+        }
+        let at_edge = (target - edge) * dir >= 0.0;
+        if at_edge {
+            target = edge;
+        }
+        let pred = predict(&pts[secant_from..], target);
+        let corrected = fold_at(
+            &mut *family,
+            &pred.x,
+            Some(&pred.null_vector),
+            target,
+            pred.p2,
+            curve_settings,
+        );
+        let error = corrected
+            .as_ref()
+            .ok()
+            .map(|pt| predictor_error(pt, &pred, &scale, u1 - u0));
+        match (corrected, error) {
+            (Ok(pt), Some(err)) if err <= FOLD_PREDICTOR_REJECT * FOLD_PREDICTOR_TARGET => {
+                if pt.p2 < u0 || pt.p2 > u1 {
+                    let name = if pt.p2 < u0 { "speed-min" } else { "speed-max" };
+                    special_points.push(MapSpecialPoint {
+                        edge: Some(name.to_string()),
+                        direction: Some(plane_direction(&last, &pt)),
+                        ..mark(SpecialKind::FoldWindowExit, &last)
+                    });
+                    break FoldStop::LeftWindow { edge: name };
+                }
+                let grow = (FOLD_PREDICTOR_TARGET / err.max(1e-300))
+                    .sqrt()
+                    .clamp(0.5, 2.0);
+                h = (h * grow).clamp(h_min, h_max);
+                if pts.len() - secant_from >= 2 {
+                    let before = &pts[pts.len() - 2];
+                    if (last.p2 - before.p2) * (pt.p2 - last.p2) < 0.0 {
+                        special_points.push(mark(SpecialKind::FoldTurningPointSpeed, &last));
+                    }
+                }
+                let done = at_edge;
+                let small = pt.amplitude < FOLD_AMPLITUDE_FLOOR * a0;
+                pts.push(pt);
+                let end = pts.last().expect("just pushed");
+                if done {
+                    special_points.push(MapSpecialPoint {
+                        edge: Some(if dir > 0.0 { "param-max" } else { "param-min" }.into()),
+                        direction: Some(plane_direction(&last, end)),
+                        ..mark(SpecialKind::FoldWindowExit, end)
+                    });
+                    break FoldStop::LeftWindow {
+                        edge: if dir > 0.0 { "param-max" } else { "param-min" },
+                    };
+                }
+                if small {
+                    break FoldStop::MeetsHopf {
+                        key,
+                        param: end.p1,
+                        speed_m_s: end.p2,
+                        amplitude_mm: end.amplitude * 1e3,
+                    };
+                }
+                continue;
+            }
+            _ if h > h_min => {
+                h = (h * 0.25).max(h_min);
+                continue;
+            }
+            (result, _) => {
+                let reason = match result {
+                    Err(e) => e.to_string(),
+                    Ok(_) => "the predictor missed the curve at the smallest step".to_string(),
+                };
+                // A non-smooth point: a small jump on lands on the curve again.
+                let target = (last.p1 + dir * jump).clamp(k0, k1);
+                if target != last.p1 {
+                    let pred = predict(&pts[secant_from..], target);
+                    if let Ok(pt) = fold_at(
+                        &mut *family,
+                        &pred.x,
+                        Some(&pred.null_vector),
+                        target,
+                        pred.p2,
+                        curve_settings,
+                    ) {
+                        if (pt.p2 - last.p2).abs() <= FOLD_JUMP_SPEED * (u1 - u0)
+                            && pt.p2 >= u0
+                            && pt.p2 <= u1
+                        {
+                            special_points.push(mark(SpecialKind::FoldNonsmooth, &last));
+                            pts.push(pt);
+                            h = jump.clamp(h_min, h_max);
+                            // A new secant after the kink.
+                            secant_from = secant_from.max(pts.len() - 1);
+                            continue;
+                        }
+                    }
+                }
+                // Past a corner of the branch the fold moves by more than a jump: restart
+                // from the one-parameter branch's own fold, further on each time.
+                let mut resumed = None;
+                let mut step = jump;
+                for _ in 0..RESTARTS {
+                    step *= 2.0;
+                    let at = last.p1 + dir * step;
+                    if at > k1 || at < k0 {
+                        break;
+                    }
+                    let Some((xr, ur)) = restart(at) else {
+                        continue;
+                    };
+                    if (ur - last.p2).abs() > FOLD_JUMP_SPEED * (u1 - u0) {
+                        continue;
+                    }
+                    if let Ok(pt) = fold_at(&mut *family, &xr, None, at, ur, curve_settings) {
+                        resumed = Some(pt);
+                        break;
+                    }
+                }
+                if let Some(pt) = resumed {
+                    special_points.push(mark(SpecialKind::FoldNonsmooth, &last));
+                    pts.push(pt);
+                    h = jump.clamp(h_min, h_max);
+                    secant_from = pts.len() - 1;
+                    continue;
+                }
+                if last.amplitude < FOLD_AMPLITUDE_NEAR_HOPF * a0 {
+                    break FoldStop::MeetsHopf {
+                        key,
+                        param: last.p1,
+                        speed_m_s: last.p2,
+                        amplitude_mm: last.amplitude * 1e3,
+                    };
+                }
+                // A turning point in the key: pass it by pseudo-arclength, resume the other way.
+                match turn(&mut *family, &last, dir, jump, curve_settings) {
+                    Some((mut through, sps)) => {
+                        special_points.extend(sps);
+                        // Up to the extreme on this piece, the rest a new piece.
+                        let extreme = through
+                            .iter()
+                            .enumerate()
+                            .max_by(|a, b| (a.1.p1 * dir).total_cmp(&(b.1.p1 * dir)))
+                            .map(|(i, _)| i)
+                            .expect("a turn has points");
+                        let mut edge_p1 = last.p1;
+                        let mut kept = Vec::new();
+                        for p in through.drain(..=extreme) {
+                            if (p.p1 - edge_p1) * dir > 0.0 {
+                                edge_p1 = p.p1;
+                                kept.push(p);
+                            }
+                        }
+                        pts.extend(kept);
+                        secant_from = pts.len() - 1;
+                        dir = -dir;
+                        let mut edge_p1 = pts.last().expect("non-empty").p1;
+                        for p in through {
+                            if (p.p1 - edge_p1) * dir > 0.0 {
+                                edge_p1 = p.p1;
+                                pts.push(p);
+                            }
+                        }
+                        pieces += 1;
+                        h = jump.clamp(h_min, h_max);
+                        continue;
+                    }
+                    None => {
+                        break FoldStop::Stuck {
+                            key,
+                            param: last.p1,
+                            speed_m_s: Some(last.p2),
+                            reason,
+                        }
+                    }
+                }
+            }
+        }
+    };
+    Ok((pts, special_points, stop))
+}
+
+/// The secant predictor of the fold at key value `target` from the last two points of `run`
+/// (the last point alone when there is one).
+fn predict(run: &[crate::nl::FoldPoint], target: f64) -> crate::nl::FoldPoint {
+    let b = run.last().expect("a run has a point");
+    let mut p = b.clone();
+    p.p1 = target;
+    if run.len() >= 2 {
+        let a = &run[run.len() - 2];
+        if a.p1 != b.p1 {
+            let t = (target - b.p1) / (b.p1 - a.p1);
+            let ext = |va: f64, vb: f64| vb + t * (vb - va);
+            p.p2 = ext(a.p2, b.p2);
+            for (i, v) in p.x.iter_mut().enumerate() {
+                *v = ext(a.x[i], b.x[i]);
+            }
+            for (i, v) in p.null_vector.iter_mut().enumerate() {
+                *v = ext(a.null_vector[i], b.null_vector[i]);
+            }
+        }
+    }
+    p
+}
+
+/// The predictor's error: U in units of the speed window `du`, the unknowns in `scale`.
+fn predictor_error(
+    pt: &crate::nl::FoldPoint,
+    pred: &crate::nl::FoldPoint,
+    scale: &[f64],
+    du: f64,
+) -> f64 {
+    pt.x.iter()
+        .zip(&pred.x)
+        .zip(scale)
+        .map(|((a, b), s)| (a - b).abs() / s)
+        .fold((pt.p2 - pred.p2).abs() / du, f64::max)
+}
+
+/// Unit (d key, dU) from `a` to `b` (plain units).
+fn plane_direction(a: &crate::nl::FoldPoint, b: &crate::nl::FoldPoint) -> [f64; 2] {
+    let (d1, d2) = (b.p1 - a.p1, b.p2 - a.p2);
+    let norm = d1.hypot(d2);
+    if norm > 0.0 {
+        [d1 / norm, d2 / norm]
+    } else {
+        [0.0, 0.0]
+    }
+}
+
+/// Pass a turning point of the fold curve in the key by pseudo-arclength (`fold_curve`) from
+/// `last`, heading `dir` (±1): the points after `last` up to the first that has come back a
+/// `jump` from the curve's extreme in the key, and the cusp and turning points on the way;
+/// `None` when the curve does not come back within [`TURN_POINTS`] points.
+fn turn<P: Problem + SecondParameter>(
+    family: &mut P,
+    last: &crate::nl::FoldPoint,
+    dir: f64,
+    jump: f64,
+    settings: &CurveSettings,
+) -> Option<(Vec<crate::nl::FoldPoint>, Vec<MapSpecialPoint>)> {
+    let mut s = settings.clone();
+    s.continuation.max_points = TURN_POINTS;
+    s.continuation.corrector.max_iterations = 15;
+    let start = FoldStart {
+        x: last.x.clone(),
+        p1: last.p1,
+        p2: last.p2,
+        direction: if dir > 0.0 {
+            StartDirection::IncreasingP
+        } else {
+            StartDirection::DecreasingP
+        },
+    };
+    let curve = fold_curve(family, &start, &s).ok()?;
+    let mut extreme = last.p1;
+    let mut back = None;
+    for (i, p) in curve.points.iter().enumerate().skip(1) {
+        if (p.p1 - extreme) * dir > 0.0 {
+            extreme = p.p1;
+        } else if (extreme - p.p1) * dir > jump {
+            back = Some(i);
+            break;
+        }
+    }
+    let through: Vec<crate::nl::FoldPoint> = curve.points[1..=back?].to_vec();
+    let (lo, hi) = through
+        .iter()
+        .fold((last.p2, last.p2), |(a, b), p| (a.min(p.p2), b.max(p.p2)));
+    let special = curve
+        .special
+        .iter()
+        .filter(|sp| {
+            matches!(
+                sp,
+                SpecialPoint::Cusp { refined: true, .. } | SpecialPoint::TurningPoint { .. }
+            )
+        })
+        .filter(|sp| {
+            let (p1, p2) = sp.parameters();
+            (p1 - last.p1) * dir >= 0.0 && p2 >= lo && p2 <= hi
+        })
+        .map(|sp| {
+            let mut out = special_point(sp);
+            out.kind = out.kind.on_fold_curve();
+            out
+        })
+        .collect();
+    Some((through, special))
+}
+
+/// The whole map: the Hopf curve ([`flutter_map`]) and the fold curve of the LCO branch
+/// ([`fold_map`], of the balance `settings.method`) with the special points of both. A fold curve that cannot be traced
 /// (e.g. no LCO branch) leaves the Hopf curve standing and says why in `fold_stop`.
 pub fn map(case: &Case, settings: &MapSettings) -> Result<MapResult, MapError> {
     let mut r = flutter_map(case, settings)?;
+    r.fold_method = Some(settings.method);
     match fold_map(case, settings) {
         Ok(f) => {
             r.fold_curve = f.points;
-            r.special_points
-                .extend(f.special_points.into_iter().map(|mut sp| {
-                    // The fold curve's own turning points and exit are told apart from the Hopf
-                    // curve's by a prefix.
-                    if sp.kind != "cusp" {
-                        sp.kind = format!("fold-{}", sp.kind);
-                    }
-                    sp
-                }));
+            r.special_points.extend(f.special_points);
             r.fold_stop = Some(f.stop);
         }
-        Err(e) => r.fold_stop = Some(format!("no fold curve: {e}")),
+        Err(e) => r.fold_stop = Some(FoldStop::Failed(e.to_string())),
     }
     Ok(r)
 }
@@ -1035,7 +1583,8 @@ pub fn table(r: &MapResult) -> String {
     if !r.fold_curve.is_empty() {
         let _ = writeln!(
             s,
-            "Fold curve of the classical LCO branch in ({}, U):",
+            "Fold curve of the {} LCO branch in ({}, U):",
+            r.fold_method.unwrap_or(lco::Method::Classical),
             r.key
         );
         let _ = writeln!(
@@ -1089,4 +1638,56 @@ pub fn write(dir: &std::path::Path, r: &MapResult) -> Result<(), crate::output::
         &["param", "speed_m_s", "amplitude_mm", "frequency_hz"],
         &rows,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The JSON names of the special points are the issue's kebab-case strings, and the
+    /// display form (tables, plots) is the same name.
+    #[test]
+    fn special_kinds_serialise_as_their_names() {
+        use SpecialKind::*;
+        let issue = [
+            (GeneralizedHopf, "generalized-hopf"),
+            (Cusp, "cusp"),
+            (WindowExit, "window-exit"),
+            (FoldNonsmooth, "fold-nonsmooth"),
+            (FoldTurningPointParam, "fold-turning-point-param"),
+            (DivergenceWindowExit, "divergence-window-exit"),
+            (L1SignJump, "l1-sign-jump"),
+        ];
+        for (kind, name) in issue {
+            assert_eq!(serde_json::to_string(&kind).unwrap(), format!("\"{name}\""));
+            assert_eq!(kind.to_string(), name);
+        }
+        for kind in [
+            GeneralizedHopf,
+            L1SignJump,
+            TurningPointParam,
+            TurningPointSpeed,
+            ZeroHopf,
+            WindowExit,
+            Cusp,
+            FoldTurningPointParam,
+            FoldTurningPointSpeed,
+            FoldWindowExit,
+            FoldNonsmooth,
+            DivergenceCusp,
+            DivergenceTurningPointParam,
+            DivergenceTurningPointSpeed,
+            DivergenceWindowExit,
+        ] {
+            assert_eq!(
+                serde_json::to_string(&kind).unwrap(),
+                format!("\"{}\"", kind.as_str())
+            );
+        }
+        let stop = FoldStop::LeftWindow { edge: "param-max" };
+        assert_eq!(
+            serde_json::to_string(&stop).unwrap(),
+            "\"left the window through param-max\""
+        );
+    }
 }
