@@ -12,6 +12,14 @@
 //! need the derivative of J along v, taken by 4th-order central differences of J (an analytic
 //! J is required of the system); derivatives in p₁, p₂ are central differences.
 //!
+//! Double-Hopf (Hopf–Hopf) points: along the curve the other eigenvalues of A⁻¹J are
+//! followed from point to point (each to its nearest at the next point); where one with
+//! Im λ > 0 changes the sign of its real part, Re λ₂ = 0 is refined on the curve like the
+//! other test functions. There the equilibrium has two pairs ±iω₁, ±iω₂, and the second pair's
+//! Hopf curve crosses this one: [`hopf_curve_switch`] starts it from the point with the second
+//! pair's frequency and eigenvector (Kuznetsov §8.6; the crossing is transversal when the two
+//! pairs' real parts have independent gradients in (p₁, p₂)).
+//!
 //! l₁ is Kuznetsov's invariant formula (Elements of Applied Bifurcation Theory, §3.5 / §10.2)
 //! for ẏ = g(y) = A⁻¹f with Jacobian L = A⁻¹J, Lq = iωq, Lᵀp = −iωp, ⟨q, q⟩ = ⟨p, q⟩ = 1:
 //!
@@ -66,16 +74,53 @@ pub struct HopfCurvePoint {
     pub l1: Result<f64, LyapunovError>,
     /// ‖residual‖∞ of the augmented system at the point.
     pub residual_norm: f64,
+    /// Eigenvalues of A⁻¹J (both of a complex pair counted) with Re λ > 0 beyond round-off
+    /// ([`NEUTRAL`] of the spectrum's size); the curve's own pair ±iω is not among them.
+    /// 0: every other mode is stable, so the point lies on the stability boundary of the
+    /// equilibrium. `None` when the spectrum could not be computed.
+    pub unstable_eigenvalues: Option<usize>,
 }
+
+/// A double-Hopf (Hopf–Hopf) point on a Hopf curve: the equilibrium has the curve's pair
+/// ±iω₁ and a second pair ±iω₂ on the imaginary axis. Everything needed to start the second
+/// pair's Hopf curve here ([`hopf_curve_switch`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DoubleHopfPoint {
+    /// First parameter p₁.
+    pub p1: f64,
+    /// Second parameter p₂.
+    pub p2: f64,
+    /// The equilibrium.
+    pub y: Vec<f64>,
+    /// The curve's own Hopf frequency ω₁.
+    pub omega1: f64,
+    /// The eigenvalue of the second pair with Im λ > 0 (Re λ ≈ 0 when refined).
+    pub lambda2: Complex64,
+    /// Eigenvector of A⁻¹J for λ₂, unit norm.
+    pub eigenvector2: Vec<Complex64>,
+    /// Whether Re λ₂ goes from negative to positive in the curve's direction of travel (the
+    /// second pair becomes unstable beyond the point along this curve).
+    pub destabilising: bool,
+    /// `false`: Re λ₂ changes sign by a jump (or the bracket could not be refined); the point
+    /// is then the nearer accepted point.
+    pub refined: bool,
+}
+
+/// An eigenvalue of A⁻¹J with |Re λ| at most this fraction of the spectrum's largest |λ| is
+/// taken as lying on the imaginary axis (round-off): it has no sign for the crossing tests.
+pub const NEUTRAL: f64 = 1e-9;
 
 /// A Hopf curve in the (p₁, p₂) plane with its special points and why it ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HopfCurve {
     /// Points in order along the curve.
     pub points: Vec<HopfCurvePoint>,
-    /// Generalized Hopf points, zero-Hopf points, turning points in p₁ and p₂, the window
-    /// exit; in order of kind, each kind along the curve.
+    /// Generalized Hopf points, zero-Hopf points, double-Hopf points, turning points in p₁
+    /// and p₂, the window exit; in order of kind, each kind along the curve.
     pub special: Vec<SpecialPoint>,
+    /// The double-Hopf points of `special` with the data that start the crossing curve, in
+    /// the same order.
+    pub double_hopf: Vec<DoubleHopfPoint>,
     /// Why the curve ended.
     pub stop: CurveStop,
 }
@@ -437,6 +482,40 @@ pub fn hopf_curve_near<S: HbSystem + SecondParameter>(
     hopf_curve_from(sys, start, pair, settings)
 }
 
+/// Branch switching at a double-Hopf point: the Hopf curve of the second pair, started at
+/// `at` (a point of [`HopfCurve::double_hopf`]) with the second pair's eigenvalue and
+/// eigenvector, towards increasing or decreasing p₁ (`direction`). The curve it came from is
+/// not needed: `at` holds the equilibrium and the eigenpair.
+pub fn hopf_curve_switch<S: HbSystem + SecondParameter>(
+    sys: &mut S,
+    at: &DoubleHopfPoint,
+    direction: StartDirection,
+    settings: &CurveSettings,
+) -> Result<HopfCurve, TwoParamError> {
+    let start = CurveStart {
+        y: at.y.clone(),
+        p1: at.p1,
+        p2: at.p2,
+        direction,
+    };
+    check_start(sys.dim(), &start)?;
+    if at.eigenvector2.len() != start.y.len() {
+        return Err(TwoParamError::Dimension {
+            system: start.y.len(),
+            given: at.eigenvector2.len(),
+        });
+    }
+    if !(at.lambda2.im > 0.0 && at.lambda2.im.is_finite()) {
+        return Err(TwoParamError::InvalidSettings(
+            "the second pair of a double-Hopf point needs a positive, finite frequency",
+        ));
+    }
+    sys.set_second_parameter(start.p2);
+    // On the second curve the pair is exactly imaginary: the corrector starts from iω₂.
+    let pair = (Complex64::new(0.0, at.lambda2.im), at.eigenvector2.clone());
+    hopf_curve_from(sys, &start, pair, settings)
+}
+
 fn hopf_curve_from<S: HbSystem + SecondParameter>(
     sys: &mut S,
     start: &CurveStart,
@@ -526,15 +605,33 @@ fn hopf_curve_from<S: HbSystem + SecondParameter>(
             refined: zero.refined,
         });
     }
+    // One spectrum of A⁻¹J per point serves the zero-Hopf and double-Hopf tests.
+    let spectra: Vec<Option<Vec<Complex64>>> = traced
+        .points
+        .iter()
+        .map(|pt| {
+            prob.sys.set_second_parameter(pt.x[3 * n + 1]);
+            eigenvalues(prob.sys, &pt.x[..n], pt.p)
+        })
+        .collect();
+    for (pt, spec) in points.iter_mut().zip(&spectra) {
+        pt.unstable_eigenvalues = spec.as_deref().map(|s| {
+            let tol = NEUTRAL * spectral_radius(s);
+            let own = nearest_index(s, Complex64::new(0.0, pt.omega));
+            let own_conj = nearest_index(s, Complex64::new(0.0, -pt.omega));
+            (0..s.len())
+                .filter(|&i| Some(i) != own && Some(i) != own_conj && s[i].re > tol)
+                .count()
+        });
+    }
     // Zero-Hopf points: the smallest real eigenvalue of A⁻¹J changes sign.
     let real_at = |prob: &mut HopfProblem<'_, S>, z: &[f64]| -> Option<f64> {
         prob.sys.set_second_parameter(z[3 * n + 1]);
         smallest_real_eigenvalue(prob.sys, &z[..n], z[m])
     };
-    let reals: Vec<Option<f64>> = traced
-        .points
+    let reals: Vec<Option<f64>> = spectra
         .iter()
-        .map(|pt| real_at(&mut prob, &full(pt)))
+        .map(|s| s.as_deref().and_then(smallest_real))
         .collect();
     for (k, pair) in traced.points.windows(2).enumerate() {
         let (Some(fa), Some(fb)) = (reals[k], reals[k + 1]) else {
@@ -559,14 +656,133 @@ fn hopf_curve_from<S: HbSystem + SecondParameter>(
             refined: zero.refined,
         });
     }
+    // Double-Hopf points: another pair's real part changes sign between accepted points.
+    let mut double_hopf = Vec::new();
+    for (k, pair) in traced.points.windows(2).enumerate() {
+        let (Some(sa), Some(sb)) = (&spectra[k], &spectra[k + 1]) else {
+            continue;
+        };
+        for (mu, nu) in crossing_pairs(sa, pair[0].x[3 * n], sb, pair[1].x[3 * n]) {
+            prob.set_reference(&pair[0].x);
+            // Re of the other pair followed by continuity from its value at a.
+            let mut follow = mu;
+            let re_at = |prob: &mut HopfProblem<'_, S>, z: &[f64]| -> Option<f64> {
+                prob.sys.set_second_parameter(z[3 * n + 1]);
+                let s = eigenvalues(prob.sys, &z[..n], z[m])?;
+                let l = others(&s, z[3 * n])
+                    .into_iter()
+                    .min_by(|a, b| (a - follow).norm().total_cmp(&(b - follow).norm()))?;
+                follow = l;
+                Some(l.re)
+            };
+            let zero = refine_zero(
+                &mut prob,
+                &pair[0],
+                &pair[1],
+                (mu.re, nu.re),
+                settings,
+                &traced.weights,
+                re_at,
+            );
+            let z = &zero.z;
+            prob.sys.set_second_parameter(z[3 * n + 1]);
+            // The second pair's eigenvector at the reported point: the eigenpair nearest the
+            // followed eigenvalue (from the last trial, or the nearer end when unrefined).
+            let target = if zero.refined {
+                follow
+            } else if mu.re.abs() <= nu.re.abs() {
+                mu
+            } else {
+                nu
+            };
+            let Ok((lambda2, v)) = eigenpair_near(prob.sys, &z[..n], z[m], target.im) else {
+                continue;
+            };
+            let norm = v.iter().map(|c| c.norm_sqr()).sum::<f64>().sqrt();
+            special.push(SpecialPoint::DoubleHopf {
+                p1: z[m],
+                p2: z[m - 1],
+                omega1: z[3 * n],
+                omega2: lambda2.im,
+                refined: zero.refined,
+            });
+            double_hopf.push(DoubleHopfPoint {
+                p1: z[m],
+                p2: z[m - 1],
+                y: z[..n].to_vec(),
+                omega1: z[3 * n],
+                lambda2,
+                eigenvector2: v.iter().map(|c| c / norm).collect(),
+                destabilising: nu.re > mu.re,
+                refined: zero.refined,
+            });
+        }
+    }
     special.extend(turning_points_p1(&traced, m));
     special.extend(turning_points_p2(&mut prob, &traced, settings));
     special.extend(traced.exit.clone());
     Ok(HopfCurve {
         points,
         special,
+        double_hopf,
         stop: traced.stop,
     })
+}
+
+/// max |λ| of a spectrum (1 for an empty one).
+fn spectral_radius(s: &[Complex64]) -> f64 {
+    s.iter()
+        .fold(0.0_f64, |m, v| m.max(v.norm()))
+        .max(f64::MIN_POSITIVE)
+}
+
+fn nearest_index(s: &[Complex64], target: Complex64) -> Option<usize> {
+    (0..s.len()).min_by(|&i, &j| (s[i] - target).norm().total_cmp(&(s[j] - target).norm()))
+}
+
+/// The eigenvalues with Im λ > 0 (beyond round-off) other than the curve's own iω: the
+/// nearest to iω is left out.
+fn others(s: &[Complex64], omega: f64) -> Vec<Complex64> {
+    let scale = spectral_radius(s);
+    let own = nearest_index(s, Complex64::new(0.0, omega));
+    (0..s.len())
+        .filter(|&i| Some(i) != own && s[i].im > 1e-10 * scale)
+        .map(|i| s[i])
+        .collect()
+}
+
+/// The other pairs whose real part changes sign from spectrum `a` (curve frequency `wa`) to
+/// spectrum `b` (`wb`): each eigenvalue of a is matched to its nearest in b, and a pair
+/// counts when both real parts lie beyond round-off ([`NEUTRAL`]) with opposite signs (a
+/// neutral mode that sits on the axis at every point does not). Returns (λ at a, λ at b).
+fn crossing_pairs(
+    a: &[Complex64],
+    wa: f64,
+    b: &[Complex64],
+    wb: f64,
+) -> Vec<(Complex64, Complex64)> {
+    let (oa, ob) = (others(a, wa), others(b, wb));
+    let (ta, tb) = (NEUTRAL * spectral_radius(a), NEUTRAL * spectral_radius(b));
+    let mut used = vec![false; ob.len()];
+    let mut out = Vec::new();
+    for mu in oa {
+        let Some(j) = nearest_index(&ob, mu) else {
+            continue;
+        };
+        let nu = ob[j];
+        // Mutual nearest: a match that another eigenvalue of a fits better is no match.
+        let back = others(a, wa)
+            .into_iter()
+            .min_by(|x, y| (x - nu).norm().total_cmp(&(y - nu).norm()));
+        if used[j] || back != Some(mu) {
+            continue;
+        }
+        if mu.re.abs() > ta && nu.re.abs() > tb && mu.re * nu.re < 0.0 {
+            used[j] = true;
+            out.push((mu, nu));
+        }
+    }
+    out
 }
 
 fn hopf_point(pt: &BranchPoint, n: usize, l1: Result<f64, LyapunovError>) -> HopfCurvePoint {
@@ -588,6 +804,7 @@ fn hopf_point(pt: &BranchPoint, n: usize, l1: Result<f64, LyapunovError>) -> Hop
         },
         l1,
         residual_norm: pt.residual_norm,
+        unstable_eigenvalues: None,
     }
 }
 
@@ -684,6 +901,21 @@ pub fn static_fold_curve<S: HbSystem + SecondParameter>(
 /// The real eigenvalue of A⁻¹J (at the system's current p₂) of smallest modulus, `None`
 /// when there is none or the mass matrix is singular.
 fn smallest_real_eigenvalue<S: HbSystem + ?Sized>(sys: &mut S, y: &[f64], p: f64) -> Option<f64> {
+    smallest_real(&eigenvalues(sys, y, p)?)
+}
+
+/// The real eigenvalue (beyond round-off of the spectrum's size) of smallest modulus.
+fn smallest_real(s: &[Complex64]) -> Option<f64> {
+    let scale = s.iter().fold(0.0_f64, |m, v| m.max(v.norm()));
+    s.iter()
+        .filter(|v| v.im.abs() <= 1e-10 * scale)
+        .map(|v| v.re)
+        .min_by(|a, b| a.abs().total_cmp(&b.abs()))
+}
+
+/// The eigenvalues of A⁻¹J (at the system's current p₂), `None` when the mass matrix is
+/// singular or the eigen solver fails.
+fn eigenvalues<S: HbSystem + ?Sized>(sys: &mut S, y: &[f64], p: f64) -> Option<Vec<Complex64>> {
     let n = sys.dim();
     let mut a = Mat::zeros(n, n);
     sys.mass(p, a.as_mut());
@@ -693,12 +925,7 @@ fn smallest_real_eigenvalue<S: HbSystem + ?Sized>(sys: &mut S, y: &[f64], p: f64
     lu.solve_in_place(l.as_mut()).ok()?;
     let eig = l.eigen().ok()?;
     let s = eig.S();
-    let scale = (0..n).fold(0.0_f64, |m, i| m.max(s[i].norm()));
-    (0..n)
-        .map(|i| s[i])
-        .filter(|v| v.im.abs() <= 1e-10 * scale)
-        .map(|v| v.re)
-        .min_by(|a, b| a.abs().total_cmp(&b.abs()))
+    Some((0..n).map(|i| s[i]).collect())
 }
 
 /// First Lyapunov coefficient l₁ of the Hopf point (y, p) of A ẏ = f with frequency ω and

@@ -71,8 +71,8 @@ pub use hb::{
 };
 pub use hopf::{critical_eigenpair, eigenpair_near, hopf_start, HopfError, HopfPoint};
 pub use hopf_curve::{
-    first_lyapunov, hopf_curve, hopf_curve_near, static_fold_curve, CurveStart, HopfCurve,
-    HopfCurvePoint, LyapunovError, StaticFoldCurve, StaticFoldPoint,
+    first_lyapunov, hopf_curve, hopf_curve_near, hopf_curve_switch, static_fold_curve, CurveStart,
+    DoubleHopfPoint, HopfCurve, HopfCurvePoint, LyapunovError, StaticFoldCurve, StaticFoldPoint,
 };
 pub use newton::{
     newton, newton_solve, NewtonError, NewtonReport, NewtonSettings, NewtonSystem, NewtonWorkspace,

@@ -171,6 +171,23 @@ pub enum SpecialPoint {
         /// `false`: the smallest real eigenvalue changes sign by a jump (not a crossing).
         refined: bool,
     },
+    /// Double-Hopf (Hopf–Hopf) point of a Hopf curve: a second pair of eigenvalues of the
+    /// linearisation crosses the imaginary axis here, so the equilibrium has ±iω₁ and ±iω₂;
+    /// the second pair's own Hopf curve crosses this one (details, and the start of that
+    /// curve, in [`crate::hopf_curve::DoubleHopfPoint`]).
+    DoubleHopf {
+        /// First parameter p₁.
+        p1: f64,
+        /// Second parameter p₂.
+        p2: f64,
+        /// The curve's own Hopf frequency ω₁.
+        omega1: f64,
+        /// The frequency ω₂ of the pair that crosses.
+        omega2: f64,
+        /// `false`: the second pair's real part changes sign by a jump (or the bracket could
+        /// not be refined): the nearest accepted point.
+        refined: bool,
+    },
     /// Cusp of a fold curve: the fold's quadratic coefficient vanishes (two folds merge).
     Cusp {
         /// First parameter p₁.
@@ -216,6 +233,7 @@ impl SpecialPoint {
         match self {
             SpecialPoint::GeneralizedHopf { p1, p2, .. }
             | SpecialPoint::ZeroHopf { p1, p2, .. }
+            | SpecialPoint::DoubleHopf { p1, p2, .. }
             | SpecialPoint::Cusp { p1, p2, .. }
             | SpecialPoint::TurningPoint { p1, p2, .. }
             | SpecialPoint::WindowExit { p1, p2, .. } => (*p1, *p2),
