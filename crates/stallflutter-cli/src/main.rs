@@ -446,8 +446,11 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
                     }
                 }
             };
+            let settings = map::MapSettings::new(&param, range, speeds);
+            // Bad input (a key the case does not have, a value it refuses) writes nothing.
+            map::check(&case, &settings)?;
             let claimed = claim(out.as_deref())?;
-            let result = map::map(&case, &map::MapSettings::new(&param, range, speeds))?;
+            let result = map::map(&case, &settings)?;
             if json {
                 print_json(so, &result)?;
             } else {

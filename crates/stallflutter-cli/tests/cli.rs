@@ -394,6 +394,30 @@ fn map_json_meets_the_flutter_command_and_rejects_bad_input() {
     assert!(err.contains("environment.no_such_key"), "{err}");
 }
 
+/// `map` with a key the case does not have, or a range the case refuses at one end, is a
+/// case error: exit 2 (it exited 1, as a failed run), the key named once (it was repeated),
+/// and no output directory made.
+#[test]
+fn map_with_a_bad_key_is_a_case_error_naming_the_key_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("map-out");
+    for (key, range) in [("wing.nonexistent", "0:1"), ("damping.torsion", "-1:0")] {
+        let range = format!("--range={range}");
+        let (code, _, err) = run(&[
+            "map",
+            "--param",
+            key,
+            &range,
+            "--out",
+            out_dir.to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(2), "{key}: {err}");
+        assert_eq!(err.matches(key).count(), 1, "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!out_dir.exists(), "{key}: {} was made", out_dir.display());
+    }
+}
+
 /// `stallflutter study`: a row of results.csv holds what `flutter --json` gives with that
 /// point's values as `--set`; a second run computes nothing.
 #[test]

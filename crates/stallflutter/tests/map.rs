@@ -5,12 +5,21 @@
 use stallflutter::analysis::calibrate::apply;
 use stallflutter::analysis::flutter::{self, FlutterSettings};
 use stallflutter::analysis::harmonic_balance::{classical_branch, ClassicalSettings};
-use stallflutter::analysis::map::{flutter_map, fold_map, MapSettings};
+use stallflutter::analysis::map::{flutter_map, fold_map, MapHopfPoint, MapResult, MapSettings};
 use stallflutter::analysis::statics;
 use stallflutter::case::{self, Case};
 use stallflutter::model::{Model, Wing};
 
 const KEY: &str = "environment.root_angle_deg";
+
+/// The flutter mode's curve (curve 0, from the sweep's flutter point at the low end).
+fn primary(map: &MapResult) -> Vec<MapHopfPoint> {
+    map.hopf_curve
+        .iter()
+        .filter(|p| p.curve == 0)
+        .cloned()
+        .collect()
+}
 
 /// Flutter speed and frequency at root angle `theta` by the sweep (1–45 m/s) and bisection.
 fn sweep_at(case: &Case, theta: f64) -> (f64, f64) {
@@ -31,8 +40,9 @@ fn sweep_at(case: &Case, theta: f64) -> (f64, f64) {
 fn check(case: &Case) {
     for theta in [0.5, 1.0, 1.5] {
         let map = flutter_map(case, &MapSettings::new(KEY, (0.0, theta), (1.0, 45.0))).unwrap();
-        let first = &map.hopf_curve[0];
-        let last = map.hopf_curve.last().unwrap();
+        let curve = primary(&map);
+        let first = &curve[0];
+        let last = curve.last().unwrap();
         assert!((last.param - theta).abs() < 1e-14, "{}", map.stop);
         let (uf, ff) = sweep_at(case, theta);
         assert!(
@@ -64,6 +74,7 @@ fn hopf_curve_meets_the_flutter_speeds_of_the_sweep_reference_case() {
 fn flutter_boundary_closes_at_a_turning_point_in_root_angle() {
     let case = Case::tang_dowell();
     let map = flutter_map(&case, &MapSettings::new(KEY, (0.0, 3.0), (1.0, 45.0))).unwrap();
+    let curve = primary(&map);
     let turning: Vec<(f64, f64)> = map
         .special_points
         .iter()
@@ -112,7 +123,7 @@ fn flutter_boundary_closes_at_a_turning_point_in_root_angle() {
         (b, x)
     };
     let mut passed = false;
-    for p in &map.hopf_curve {
+    for p in &curve {
         let (b, x) = tracker_state(p.param, p.speed_m_s);
         let dist = x
             .iter()
@@ -154,12 +165,11 @@ fn flutter_boundary_closes_at_a_turning_point_in_root_angle() {
     let (theta_gh, u_gh) = gh[0];
     eprintln!("generalized Hopf at θ₀ = {theta_gh} °, U = {u_gh} m/s");
     assert!(u_gh > u_tp && u_gh < u_zh);
-    let tp_index = map
-        .hopf_curve
+    let tp_index = curve
         .windows(2)
         .position(|w| w[1].param < w[0].param)
         .unwrap();
-    for p in &map.hopf_curve[tp_index..] {
+    for p in &curve[tp_index..] {
         if p.speed_m_s > u_zh {
             break;
         }
@@ -170,7 +180,7 @@ fn flutter_boundary_closes_at_a_turning_point_in_root_angle() {
         };
         assert_eq!(p.criticality, want, "θ₀ = {}, U = {}", p.param, p.speed_m_s);
     }
-    for p in &map.hopf_curve[..tp_index] {
+    for p in &curve[..tp_index] {
         assert_eq!(
             p.criticality, "subcritical",
             "lower branch θ₀ = {}",
@@ -180,8 +190,7 @@ fn flutter_boundary_closes_at_a_turning_point_in_root_angle() {
 
     // The upper part between the turning point and the zero-Hopf point restabilises the
     // mode: it grows just below the curve's speed and decays just above it.
-    let up = map
-        .hopf_curve
+    let up = curve
         .iter()
         .filter(|p| p.speed_m_s > u_tp + 0.2 && p.speed_m_s < u_zh - 0.2)
         .max_by(|a, b| a.speed_m_s.total_cmp(&b.speed_m_s))
@@ -231,7 +240,8 @@ fn sweep_key(case: &Case, key: &str, value: f64, speeds: (f64, f64)) -> (f64, f6
 /// Both ends of a map that crosses its key range must be the sweep's flutter points there.
 fn check_ends(case: &Case, key: &str, range: (f64, f64), speeds: (f64, f64)) {
     let map = flutter_map(case, &MapSettings::new(key, range, speeds)).unwrap();
-    let (first, last) = (&map.hopf_curve[0], map.hopf_curve.last().unwrap());
+    let curve = primary(&map);
+    let (first, last) = (&curve[0], curve.last().unwrap());
     assert!(
         (last.param - range.1).abs() < 1e-12,
         "{}: {}",
@@ -295,7 +305,8 @@ fn rest_growth(case: &Case, theta: f64, u: f64, frequency_hz: f64) -> f64 {
 fn criticality_at_one_degree_agrees_with_the_hb_branch() {
     let case = Case::tang_dowell();
     let map = flutter_map(&case, &MapSettings::new(KEY, (0.0, 1.0), (1.0, 45.0))).unwrap();
-    let last = map.hopf_curve.last().unwrap();
+    let curve = primary(&map);
+    let last = curve.last().unwrap();
     assert!((last.param - 1.0).abs() < 1e-12, "{}", map.stop);
 
     let c = apply(&case, &[(KEY.to_string(), "1.0".to_string())]).unwrap();
@@ -384,4 +395,137 @@ fn fold_curve_meets_the_folds_of_the_hb_branches() {
 #[test]
 fn fold_curve_meets_the_folds_of_the_hb_branches_reference_case() {
     check_folds(&Case::tang_dowell_reference(), &[0.5, 1.0, 1.5]);
+}
+
+/// Re λ of the eigenvalue nearest i·2πf of the linearisation about rest at `key` = `value`
+/// and airspeed `u`.
+fn growth_at(case: &Case, key: &str, value: f64, u: f64, frequency_hz: f64) -> f64 {
+    let c = apply(case, &[(key.to_string(), format!("{value:?}"))]).unwrap();
+    let b = Wing::new(&c).unwrap();
+    let x = statics::equilibrium(&b, u, &FlutterSettings::default().statics).unwrap();
+    let m = Model::new(&b, u).unwrap();
+    let target = faer::c64::new(0.0, 2.0 * std::f64::consts::PI * frequency_hz);
+    flutter::eigen_at(&m, &x)
+        .unwrap()
+        .iter()
+        .min_by(|a, b| {
+            (a.value - target)
+                .norm()
+                .total_cmp(&(b.value - target).norm())
+        })
+        .unwrap()
+        .value
+        .re
+}
+
+/// GJ range (N m²) and speed window (m/s) of the hale mode crossing.
+const HALE_GJ: (f64, f64) = (1.0e4, 1.2e4);
+const HALE_SPEEDS: (f64, f64) = (20.0, 45.0);
+
+/// Issue 14, item 1: on hale, stiffening the wing in torsion (`wing.gj`) brings torsion-1 up
+/// to the chordwise mode, which then flutters first: the flutter mode at the low end of the
+/// range is torsion-1, at the high end chord-1, and their Hopf curves cross (a double-Hopf
+/// point) where the flutter boundary switches from one mode to the other. Checked against the
+/// eigenvalues of the one-parameter flutter analysis at fixed GJ, independently of the
+/// continuation: every curve's points at both ends of the range (and at the crossing, for
+/// both modes) are speeds where that mode's Re λ changes sign within ±1e-6 m/s, and the
+/// lowest curve at the high end is the sweep's bisected flutter speed there to 1e-6 m/s.
+#[test]
+fn two_flutter_modes_cross_in_torsional_stiffness_on_hale() {
+    let case = case::load(Some("hale"), &[]).unwrap();
+    let key = "wing.gj";
+    let (range, speeds) = (HALE_GJ, HALE_SPEEDS);
+    let map = flutter_map(&case, &MapSettings::new(key, range, speeds)).unwrap();
+    eprintln!("{}", stallflutter::analysis::map::table(&map));
+    let crossings: Vec<(f64, f64)> = map
+        .special_points
+        .iter()
+        .filter(|s| s.kind == "mode-crossing")
+        .map(|s| (s.param, s.speed_m_s))
+        .collect();
+    assert_eq!(crossings.len(), 1, "{:?}", map.special_points);
+    let (g_x, u_x) = crossings[0];
+    assert!(g_x > range.0 && g_x < range.1);
+    let modes: std::collections::BTreeSet<&str> =
+        map.hopf_curve.iter().map(|p| p.mode.as_str()).collect();
+    assert!(
+        modes.contains("torsion-1") && modes.contains("chord-1"),
+        "{modes:?}"
+    );
+
+    let delta = 1e-6;
+    let crosses = |value: f64, u: f64, f: f64| {
+        let (lo, hi) = (
+            growth_at(&case, key, value, u - delta, f),
+            growth_at(&case, key, value, u + delta, f),
+        );
+        lo * hi < 0.0
+    };
+    // Every curve's points on the range's ends.
+    let mut checked = 0;
+    for p in &map.hopf_curve {
+        if p.param == range.0 || p.param == range.1 {
+            assert!(
+                crosses(p.param, p.speed_m_s, p.frequency_hz),
+                "{} at GJ = {}: Re λ does not change sign at {} m/s",
+                p.mode,
+                p.param,
+                p.speed_m_s
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 3, "{checked} end points");
+    // Both modes at the crossing: the curve points nearest it give the frequencies.
+    for mode in ["torsion-1", "chord-1"] {
+        let near = map
+            .hopf_curve
+            .iter()
+            .filter(|p| p.mode == mode)
+            .min_by(|a, b| {
+                let d = |p: &MapHopfPoint| (p.param - g_x).abs() / (range.1 - range.0);
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap();
+        assert!(
+            crosses(g_x, u_x, near.frequency_hz),
+            "{mode} at the crossing GJ = {g_x}, U = {u_x}"
+        );
+    }
+    // The flutter boundary switches mode: the lowest curve at each end is the sweep's flutter
+    // mode there, at its bisected flutter speed.
+    let mut lowest_modes = Vec::new();
+    for value in [range.0, range.1] {
+        let lowest = map
+            .hopf_curve
+            .iter()
+            .filter(|p| p.param == value)
+            .min_by(|a, b| a.speed_m_s.total_cmp(&b.speed_m_s))
+            .unwrap();
+        let c = apply(&case, &[(key.to_string(), format!("{value:?}"))]).unwrap();
+        let n = ((speeds.1 - speeds.0) / 0.5).round() as usize;
+        let grid: Vec<f64> = (0..=n).map(|i| speeds.0 + 0.5 * i as f64).collect();
+        let fs = FlutterSettings {
+            tol: 1e-8,
+            ..FlutterSettings::default()
+        };
+        let res = flutter::sweep(&Wing::new(&c).unwrap(), &grid, &fs).unwrap();
+        let uf = res.flutter_speed_m_s.unwrap();
+        assert!(
+            (lowest.speed_m_s - uf).abs() < 1e-6,
+            "GJ = {value}: lowest curve {} m/s ({}), sweep {uf} m/s ({:?})",
+            lowest.speed_m_s,
+            lowest.mode,
+            res.flutter_mode
+        );
+        assert_eq!(
+            Some(lowest.mode.clone()),
+            res.flutter_mode.map(|m| m.to_string())
+        );
+        lowest_modes.push(lowest.mode.clone());
+    }
+    assert_ne!(
+        lowest_modes[0], lowest_modes[1],
+        "the flutter mode switches"
+    );
 }

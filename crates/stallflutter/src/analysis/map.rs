@@ -13,8 +13,13 @@
 //! Along the Hopf curve: the criticality from l₁ ([`criticality`]), generalized Hopf points,
 //! the divergence (static fold) curve through the zero-Hopf point. [`fold_map`]: the fold
 //! curve of the classical LCO branch (spec §6.3a) by the fold system of `cycle_fold`, in
-//! segments across the non-smooth points of the stall's describing function. Not here yet
-//! (see the issue): the AFT fold curve and mode-crossing branch switching.
+//! segments across the non-smooth points of the stall's describing function.
+//!
+//! Several modes: [`flutter_map`] traces the Hopf curve of every mode whose branch of the
+//! flutter sweep crosses Re λ = 0 at either end of the key's range, reports where two curves
+//! cross (`mode-crossing`, a double-Hopf point of the generic core) and switches there onto
+//! the other mode's curve when no curve traced so far is it. Not here yet (see the issue):
+//! the AFT fold curve.
 
 use std::sync::Arc;
 
@@ -30,13 +35,14 @@ use crate::analysis::harmonic_balance::{
 };
 use crate::analysis::lco;
 use crate::analysis::statics;
-use crate::case::Case;
+use crate::case::{Case, CaseError};
 use crate::model::{Model, Wing};
 use crate::nl::continuation::Problem;
 use crate::nl::{
-    fold_curve, hopf_curve_near, static_fold_curve, ContinuationSettings, CurveSettings,
-    CurveStart, CurveStop, Edge, FoldStart, HbSystem, NewtonSettings, Parameter, SecondParameter,
-    SpecialPoint, StartDirection, Window,
+    fold_curve, hopf_curve_near, hopf_curve_switch, static_fold_curve, ContinuationSettings,
+    CurveSettings, CurveStart, CurveStop, DoubleHopfPoint, Edge, FoldStart, HbSystem, HopfCurve,
+    HopfCurvePoint, NewtonSettings, Parameter, SecondParameter, SpecialPoint, StartDirection,
+    Window,
 };
 
 /// Settings of a map: the key, its range, the speed window and the continuation.
@@ -93,8 +99,13 @@ pub struct MapHopfPoint {
     /// Flutter frequency (Hz).
     pub frequency_hz: f64,
     /// The flutter mode the curve follows (named by the sweep at its start, e.g. "torsion-1";
-    /// the curve is continued in that eigenpair, so the name holds along it).
+    /// the curve is continued in that eigenpair, so the name holds along it). A curve
+    /// switched onto at a mode crossing is named by the sweep at the nearer end of the range
+    /// (the branch nearest in frequency there).
     pub mode: String,
+    /// Which of the map's Hopf curves the point is on (0: the flutter mode's from the low
+    /// end of the range; the others in the order they were traced, [`flutter_map`]).
+    pub curve: usize,
     /// First Lyapunov coefficient of the smooth model (module docs), if it could be formed.
     pub l1: Option<f64>,
     /// "subcritical" (l₁ > 0: the cycles born here coexist with stable rest, hysteresis),
@@ -167,13 +178,15 @@ pub enum MapError {
     /// A setting out of its range (the text says which).
     #[error("map settings: {0}")]
     Settings(String),
-    /// The key cannot be set to a value of its range.
-    #[error("case key {key}: {reason}")]
+    /// The key cannot be set to a value of its range (the case error names the key; it is
+    /// added only where it does not).
+    #[error("{}", case_message(key, source))]
     Case {
         /// The dotted case key.
         key: String,
         /// Why.
-        reason: String,
+        #[source]
+        source: CaseError,
     },
     /// The flutter sweep that finds the start.
     #[error(transparent)]
@@ -219,6 +232,9 @@ const RESTARTS: usize = 5;
 
 /// Models for the last few key values.
 const CACHE: usize = 4;
+
+/// The kind of a special point where two modes' Hopf curves cross (a double-Hopf point).
+const MODE_CROSSING: &str = "mode-crossing";
 
 /// The wing family: HbSystem in p = key value, second parameter U.
 struct WingFamily {
@@ -292,10 +308,31 @@ impl HbSystem for WingFamily {
 }
 
 fn key_value(case: &Case, key: &str, value: f64) -> Result<Case, MapError> {
-    apply(case, &[(key.to_string(), format!("{value:?}"))]).map_err(|e| MapError::Case {
+    apply(case, &[(key.to_string(), format!("{value:?}"))]).map_err(|source| MapError::Case {
         key: key.to_string(),
-        reason: e.to_string(),
+        source,
     })
+}
+
+/// The message of [`MapError::Case`]: the case error, prefixed by the key when it does not
+/// name it.
+fn case_message(key: &str, source: &CaseError) -> String {
+    let text = source.to_string();
+    if text.contains(key) {
+        text
+    } else {
+        format!("case key {key}: {text}")
+    }
+}
+
+/// The checks of a map that need no computation: the settings and the key at both ends of
+/// its range (the CLI runs them before it claims an output directory).
+pub fn check(case: &Case, settings: &MapSettings) -> Result<(), MapError> {
+    check_settings(settings)?;
+    for value in [settings.range.0, settings.range.1] {
+        key_value(case, &settings.key, value)?;
+    }
+    Ok(())
 }
 
 /// The range, speed window and sweep size of `settings`, checked.
@@ -351,11 +388,97 @@ fn curve_settings(settings: &MapSettings) -> CurveSettings {
     }
 }
 
-/// The Hopf (flutter) curve of `case` in (key, U), started from the flutter point found by
-/// the one-parameter flutter sweep at the low end of the key's range.
+/// Where a mode's branch of a flutter sweep crosses Re λ = 0 between two sweep speeds: the
+/// start of its Hopf curve (speed and frequency interpolated; the curve's corrector moves
+/// the speed onto the curve).
+#[derive(Debug, Clone)]
+struct ModeStart {
+    /// The key's value of the sweep.
+    value: f64,
+    /// Interpolated crossing speed (m/s).
+    speed: f64,
+    /// Interpolated frequency (Hz).
+    frequency_hz: f64,
+    /// The sweep's name of the mode.
+    mode: String,
+    /// Towards the inside of the key's range.
+    direction: StartDirection,
+}
+
+/// Every crossing of Re λ = 0 (either way) of every tracked branch of `res`, the sweep at key
+/// value `value`; damping ratios within `neutral` of zero count as no sign.
+fn mode_starts(
+    res: &flutter::FlutterResult,
+    value: f64,
+    neutral: f64,
+    direction: StartDirection,
+) -> Vec<ModeStart> {
+    let mut out = Vec::new();
+    for b in &res.branches {
+        for w in b.points.windows(2) {
+            let (za, zb) = (w[0].damping_ratio, w[1].damping_ratio);
+            if za.abs() <= neutral || zb.abs() <= neutral || za * zb >= 0.0 {
+                continue;
+            }
+            let t = za / (za - zb);
+            out.push(ModeStart {
+                value,
+                speed: w[0].speed_m_s + t * (w[1].speed_m_s - w[0].speed_m_s),
+                frequency_hz: w[0].frequency_hz + t * (w[1].frequency_hz - w[0].frequency_hz),
+                mode: b.kind.to_string(),
+                direction: direction.clone(),
+            });
+        }
+    }
+    out
+}
+
+/// The sweep's name for the mode with frequency `frequency_hz` near speed `speed`: the branch
+/// whose frequency at the sweep speed nearest `speed` is closest.
+fn mode_named(res: &flutter::FlutterResult, speed: f64, frequency_hz: f64) -> String {
+    res.branches
+        .iter()
+        .filter_map(|b| {
+            let p = b.points.iter().min_by(|x, y| {
+                (x.speed_m_s - speed)
+                    .abs()
+                    .total_cmp(&(y.speed_m_s - speed).abs())
+            })?;
+            Some(((p.frequency_hz - frequency_hz).abs(), b.kind.to_string()))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map_or_else(|| "unnamed".to_string(), |(_, k)| k)
+}
+
+/// A Hopf curve of the map with the name of its mode.
+struct Traced {
+    mode: String,
+    curve: HopfCurve,
+}
+
+/// Hopf curves of the map: the flutter mode's and at most this many more.
+const MAX_CURVES: usize = 8;
+
+/// A mode-crossing special point (a double-Hopf point: two modes' Hopf curves cross).
+fn mode_crossing(param: f64, speed_m_s: f64) -> MapSpecialPoint {
+    MapSpecialPoint {
+        kind: MODE_CROSSING.to_string(),
+        param,
+        speed_m_s,
+        edge: None,
+        direction: None,
+    }
+}
+
+/// The Hopf (flutter) curves of `case` in (key, U): the flutter mode's, started from the
+/// flutter point of the one-parameter flutter sweep at the low end of the key's range, then
+/// the curve of every other crossing of Re λ = 0 that the sweeps at both ends of the range
+/// find (each mode's branch, either way) and that no curve traced so far passes through, and
+/// at every crossing of two curves (a double-Hopf point on the stability boundary) the
+/// other mode's curve, both ways from the crossing, unless it is traced already.
 pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, MapError> {
     check_settings(settings)?;
-    let (k0, _) = settings.range;
+    let (k0, k1) = settings.range;
     let (u0, u1) = settings.speeds;
     // Start: the flutter point at the low end of the range.
     let start_case = key_value(case, &settings.key, k0)?;
@@ -403,50 +526,189 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
     // chordwise mode of a wing without root angle or gravity) sits on the imaginary axis at
     // every U and would otherwise be taken for the critical one.
     let curve = hopf_curve_near(&mut family, &start, omega_ref, &cs)?;
+    let mut curves = vec![Traced {
+        mode: mode.clone(),
+        curve,
+    }];
+    let mut notes: Vec<String> = Vec::new();
+
+    // The other modes' crossings at both ends of the range.
+    let end_case = key_value(case, &settings.key, k1)?;
+    let end = Wing::new(&end_case).map_err(flutter::FlutterError::from)?;
+    let res_end = flutter::sweep(&end, &speeds, &settings.flutter)?;
+    let neutral = settings.flutter.neutral;
+    let mut starts = mode_starts(&res, k0, neutral, StartDirection::IncreasingP);
+    starts.extend(mode_starts(
+        &res_end,
+        k1,
+        neutral,
+        StartDirection::DecreasingP,
+    ));
+    let du = (u1 - u0) / (settings.sweep_points - 1) as f64;
     let two_pi = 2.0 * std::f64::consts::PI;
-    let hopf_curve = curve
-        .points
-        .iter()
-        .map(|p| MapHopfPoint {
+    // A start lies on a traced curve when a point of it is at the start's key value, within
+    // a sweep step of its speed and 5 % of its frequency (the curves land exactly on the
+    // range's ends).
+    let covered = |curves: &[Traced], s: &ModeStart| {
+        curves.iter().any(|t| {
+            t.curve.points.iter().any(|p| {
+                (p.p1 - s.value).abs() <= 1e-9 * (k1 - k0)
+                    && (p.p2 - s.speed).abs() <= 1.5 * du
+                    && (p.omega / two_pi - s.frequency_hz).abs() <= 0.05 * s.frequency_hz
+            })
+        })
+    };
+    for s in &starts {
+        if curves.len() >= MAX_CURVES {
+            notes.push(format!("curve budget of {MAX_CURVES} used up"));
+            break;
+        }
+        if covered(&curves, s) {
+            continue;
+        }
+        let traced = (|| -> Result<HopfCurve, MapError> {
+            let c = key_value(case, &settings.key, s.value)?;
+            let wing = Wing::new(&c).map_err(flutter::FlutterError::from)?;
+            let x = statics::equilibrium(&wing, s.speed, &settings.flutter.statics)?;
+            let model = Model::new(&wing, s.speed).map_err(flutter::FlutterError::from)?;
+            let pair = flutter::pair_near(&model, &x, s.frequency_hz)?;
+            let start = CurveStart {
+                y: model.steady_state(&x),
+                p1: s.value,
+                p2: s.speed,
+                direction: s.direction.clone(),
+            };
+            Ok(hopf_curve_near(
+                &mut family,
+                &start,
+                pair.value.im.abs(),
+                &cs,
+            )?)
+        })();
+        match traced {
+            Ok(curve) => curves.push(Traced {
+                mode: s.mode.clone(),
+                curve,
+            }),
+            Err(e) => notes.push(format!(
+                "{} from {} = {}, U ≈ {:.3} m/s: {e}",
+                s.mode, settings.key, s.value, s.speed
+            )),
+        }
+    }
+
+    // Mode crossings, each once (both curves find it), and switching onto the other mode's
+    // curve where it is not traced yet. Only crossings on the stability boundary (every other
+    // mode stable on one side) are switched at: elsewhere the crossing curve bounds no region
+    // where rest is stable.
+    let near = |a: (f64, f64), b: (f64, f64)| {
+        ((a.0 - b.0) / (k1 - k0)).abs() <= 1e-4 && ((a.1 - b.1) / (u1 - u0)).abs() <= 1e-4
+    };
+    let mut crossings: Vec<(f64, f64)> = Vec::new();
+    let mut i = 0;
+    while i < curves.len() {
+        let found: Vec<DoubleHopfPoint> = curves[i]
+            .curve
+            .double_hopf
+            .iter()
+            .filter(|d| d.refined)
+            .cloned()
+            .collect();
+        for d in found {
+            let at = (d.p1, d.p2);
+            if crossings.iter().any(|c| near(*c, at)) {
+                continue;
+            }
+            crossings.push(at);
+            let on_boundary = {
+                let pts = &curves[i].curve.points;
+                let gap = |p: &HopfCurvePoint| {
+                    ((p.p1 - d.p1) / (k1 - k0)).hypot((p.p2 - d.p2) / (u1 - u0))
+                };
+                let mut idx: Vec<usize> = (0..pts.len()).collect();
+                idx.sort_by(|a, b| gap(&pts[*a]).total_cmp(&gap(&pts[*b])));
+                idx.iter()
+                    .take(2)
+                    .any(|&j| pts[j].unstable_eigenvalues == Some(0))
+            };
+            // The other curve is traced when one of the curves has found the same crossing.
+            let traced = curves
+                .iter()
+                .enumerate()
+                .any(|(j, t)| j != i && t.curve.double_hopf.iter().any(|e| near((e.p1, e.p2), at)));
+            if traced || !on_boundary {
+                continue;
+            }
+            if curves.len() >= MAX_CURVES {
+                notes.push(format!("curve budget of {MAX_CURVES} used up"));
+                continue;
+            }
+            let f2 = d.lambda2.im / two_pi;
+            let named = if (d.p1 - k0).abs() <= (k1 - d.p1).abs() {
+                mode_named(&res, d.p2, f2)
+            } else {
+                mode_named(&res_end, d.p2, f2)
+            };
+            // Both ways from the crossing, as one curve: the decreasing half reversed, then
+            // the increasing half without its repeated start.
+            let mut halves = Vec::new();
+            for direction in [StartDirection::DecreasingP, StartDirection::IncreasingP] {
+                match hopf_curve_switch(&mut family, &d, direction, &cs) {
+                    Ok(c) => halves.push(c),
+                    Err(e) => notes.push(format!(
+                        "{named} from the crossing at {} = {}, U = {:.3} m/s: {e}",
+                        settings.key, d.p1, d.p2
+                    )),
+                }
+            }
+            let joined = match halves.len() {
+                2 => {
+                    let up = halves.pop().expect("two halves");
+                    let mut down = halves.pop().expect("two halves");
+                    down.points.reverse();
+                    down.points.extend(up.points.into_iter().skip(1));
+                    down.special.extend(up.special);
+                    down.double_hopf.extend(up.double_hopf);
+                    down.stop = up.stop;
+                    Some(down)
+                }
+                1 => halves.pop(),
+                _ => None,
+            };
+            if let Some(curve) = joined {
+                curves.push(Traced { mode: named, curve });
+            }
+        }
+        i += 1;
+    }
+
+    let mut hopf_curve = Vec::new();
+    let mut special_points: Vec<MapSpecialPoint> = Vec::new();
+    for (index, t) in curves.iter().enumerate() {
+        hopf_curve.extend(t.curve.points.iter().map(|p| MapHopfPoint {
             param: p.p1,
             speed_m_s: p.p2,
             frequency_hz: p.omega / two_pi,
-            mode: mode.clone(),
+            mode: t.mode.clone(),
+            curve: index,
             l1: p.l1.clone().ok(),
             criticality: criticality(p.l1.clone().ok()).to_string(),
             state: p.y.clone(),
-        })
-        .collect();
-    // The median |l₁| along the curve: the yardstick of "l₁ is zero here" (module docs).
-    let mut sizes: Vec<f64> = curve
-        .points
-        .iter()
-        .filter_map(|p| p.l1.as_ref().ok().map(|v| v.abs()))
-        .collect();
-    sizes.sort_by(f64::total_cmp);
-    let typical = sizes.get(sizes.len() / 2).copied().unwrap_or(0.0);
-    let mut special_points: Vec<MapSpecialPoint> = curve
-        .special
-        .iter()
-        .map(|sp| {
-            let mut out = special_point(sp);
-            // The generic refinement asks |l₁| ≤ 1e-6 of the bracket's ends; l₁ of the wing
-            // comes from third differences of J and its bisection ends in their noise. A zero
-            // with |l₁| below GH_FRACTION of the curve's typical |l₁| is a generalized Hopf
-            // point; a sign change that stays large (through a pole at a zero-Hopf point, or
-            // across a stall breakpoint) is a jump.
-            if let SpecialPoint::GeneralizedHopf {
-                refined: false, l1, ..
-            } = sp
-            {
-                if l1.abs() <= GH_FRACTION * typical {
-                    out.kind = "generalized-hopf".to_string();
-                }
-            }
-            out
-        })
-        .collect();
-    let stop = stop_text(&curve.stop, settings);
+        }));
+        special_points.extend(curve_special_points(&t.curve));
+    }
+    special_points.extend(crossings.iter().map(|&(p, u)| mode_crossing(p, u)));
+    let stop = if curves.len() == 1 && notes.is_empty() {
+        stop_text(&curves[0].curve.stop, settings)
+    } else {
+        let mut parts: Vec<String> = curves
+            .iter()
+            .map(|t| format!("{}: {}", t.mode, stop_text(&t.curve.stop, settings)))
+            .collect();
+        parts.extend(notes);
+        parts.join("; ")
+    };
+    let curve = &curves[0].curve;
     // The divergence (static fold) curve passes through the zero-Hopf point: started there
     // from the nearest point of the Hopf curve, both ways.
     let mut divergence_curve: Vec<MapDivergencePoint> = Vec::new();
@@ -510,6 +772,41 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
     })
 }
 
+/// The special points of one Hopf curve as the map reports them, its double-Hopf points
+/// left out (the map reports each crossing once, [`flutter_map`]).
+fn curve_special_points(curve: &HopfCurve) -> Vec<MapSpecialPoint> {
+    // The median |l₁| along the curve: the yardstick of "l₁ is zero here" (module docs).
+    let mut sizes: Vec<f64> = curve
+        .points
+        .iter()
+        .filter_map(|p| p.l1.as_ref().ok().map(|v| v.abs()))
+        .collect();
+    sizes.sort_by(f64::total_cmp);
+    let typical = sizes.get(sizes.len() / 2).copied().unwrap_or(0.0);
+    curve
+        .special
+        .iter()
+        .filter(|sp| !matches!(sp, SpecialPoint::DoubleHopf { .. }))
+        .map(|sp| {
+            let mut out = special_point(sp);
+            // The generic refinement asks |l₁| ≤ 1e-6 of the bracket's ends; l₁ of the wing
+            // comes from third differences of J and its bisection ends in their noise. A zero
+            // with |l₁| below GH_FRACTION of the curve's typical |l₁| is a generalized Hopf
+            // point; a sign change that stays large (through a pole at a zero-Hopf point, or
+            // across a stall breakpoint) is a jump.
+            if let SpecialPoint::GeneralizedHopf {
+                refined: false, l1, ..
+            } = sp
+            {
+                if l1.abs() <= GH_FRACTION * typical {
+                    out.kind = "generalized-hopf".to_string();
+                }
+            }
+            out
+        })
+        .collect()
+}
+
 fn edge_name(e: Edge) -> &'static str {
     match e {
         Edge::P1Min => "param-min",
@@ -527,6 +824,7 @@ fn special_point(s: &SpecialPoint) -> MapSpecialPoint {
         // l₁ of the smooth model jumps across a stall breakpoint: not a zero.
         SpecialPoint::GeneralizedHopf { .. } => ("l1-sign-jump", None, None),
         SpecialPoint::ZeroHopf { .. } => ("zero-hopf", None, None),
+        SpecialPoint::DoubleHopf { .. } => (MODE_CROSSING, None, None),
         SpecialPoint::Cusp { .. } => ("cusp", None, None),
         SpecialPoint::TurningPoint { parameter, .. } => (
             match parameter {

@@ -22,10 +22,11 @@ pub fn coexistence_polygon(r: &MapResult) -> Vec<(f64, f64)> {
     else {
         return Vec::new();
     };
-    // The lower branch: the Hopf points before the key first turns back.
+    // The lower branch: the Hopf points of the flutter mode's curve (curve 0) before the key
+    // first turns back.
     let mut lower = Vec::new();
     for (i, p) in r.hopf_curve.iter().enumerate() {
-        if i > 0 && p.param < r.hopf_curve[i - 1].param {
+        if p.curve != 0 || (i > 0 && p.param < r.hopf_curve[i - 1].param) {
             break;
         }
         if p.criticality == "subcritical" && p.param >= lo && p.param <= hi {
@@ -56,28 +57,23 @@ pub fn write_map(dir: &Path, r: &MapResult) -> Result<(), FigureError> {
             Series::new("rest and LCO coexist", region, Style::Area).with_color(Color::Index(2)),
         );
     }
-    let sub: Vec<(f64, f64)> = r
-        .hopf_curve
-        .iter()
-        .map(|p| {
-            if p.criticality == "subcritical" {
-                (p.param, p.speed_m_s)
-            } else {
-                (f64::NAN, f64::NAN)
+    // One line per criticality, broken (NaN) where the other criticality holds and between
+    // the map's curves (one per mode).
+    let line = |want_sub: bool| -> Vec<(f64, f64)> {
+        let mut pts = Vec::new();
+        for (i, p) in r.hopf_curve.iter().enumerate() {
+            if i > 0 && p.curve != r.hopf_curve[i - 1].curve {
+                pts.push((f64::NAN, f64::NAN));
             }
-        })
-        .collect();
-    let sup: Vec<(f64, f64)> = r
-        .hopf_curve
-        .iter()
-        .map(|p| {
-            if p.criticality == "subcritical" {
-                (f64::NAN, f64::NAN)
+            if (p.criticality == "subcritical") == want_sub {
+                pts.push((p.param, p.speed_m_s));
             } else {
-                (p.param, p.speed_m_s)
+                pts.push((f64::NAN, f64::NAN));
             }
-        })
-        .collect();
+        }
+        pts
+    };
+    let (sub, sup) = (line(true), line(false));
     series.push(Series::line("Hopf (flutter), subcritical", sub).with_color(Color::Index(0)));
     series.push(Series::dashed("Hopf (flutter), supercritical", sup).with_color(Color::Index(0)));
     if !r.fold_curve.is_empty() {
@@ -102,7 +98,12 @@ pub fn write_map(dir: &Path, r: &MapResult) -> Result<(), FigureError> {
         .filter(|s| {
             matches!(
                 s.kind.as_str(),
-                "generalized-hopf" | "l1-sign-jump" | "cusp" | "zero-hopf" | "turning-point-param"
+                "generalized-hopf"
+                    | "l1-sign-jump"
+                    | "cusp"
+                    | "zero-hopf"
+                    | "turning-point-param"
+                    | "mode-crossing"
             )
         })
         .map(|s| (s.param, s.speed_m_s))
