@@ -450,6 +450,29 @@ fn mode_named(res: &flutter::FlutterResult, speed: f64, frequency_hz: f64) -> St
         .map_or_else(|| "unnamed".to_string(), |(_, k)| k)
 }
 
+/// The Hopf curve through the sweep's crossing `s`: the equilibrium and the eigenpair nearest
+/// its frequency at its key value and interpolated speed seed the corrector.
+fn trace_from(
+    case: &Case,
+    settings: &MapSettings,
+    family: &mut WingFamily,
+    cs: &CurveSettings,
+    s: &ModeStart,
+) -> Result<HopfCurve, MapError> {
+    let c = key_value(case, &settings.key, s.value)?;
+    let wing = Wing::new(&c).map_err(flutter::FlutterError::from)?;
+    let x = statics::equilibrium(&wing, s.speed, &settings.flutter.statics)?;
+    let model = Model::new(&wing, s.speed).map_err(flutter::FlutterError::from)?;
+    let pair = flutter::pair_near(&model, &x, s.frequency_hz)?;
+    let start = CurveStart {
+        y: model.steady_state(&x),
+        p1: s.value,
+        p2: s.speed,
+        direction: s.direction.clone(),
+    };
+    Ok(hopf_curve_near(family, &start, pair.value.im.abs(), cs)?)
+}
+
 /// A Hopf curve of the map with the name of its mode.
 struct Traced {
     mode: String,
@@ -474,8 +497,10 @@ fn mode_crossing(param: f64, speed_m_s: f64) -> MapSpecialPoint {
 /// flutter point of the one-parameter flutter sweep at the low end of the key's range, then
 /// the curve of every other crossing of Re λ = 0 that the sweeps at both ends of the range
 /// find (each mode's branch, either way) and that no curve traced so far passes through, and
-/// at every crossing of two curves (a double-Hopf point on the stability boundary) the
-/// other mode's curve, both ways from the crossing, unless it is traced already.
+/// at every crossing of two curves (a refined double-Hopf point on the stability boundary)
+/// the other mode's curve, both ways from the crossing, unless it is traced already. A curve
+/// beyond the first that cannot be started or followed leaves the others standing and is
+/// named in `stop`.
 pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, MapError> {
     check_settings(settings)?;
     let (k0, k1) = settings.range;
@@ -530,20 +555,27 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
         mode: mode.clone(),
         curve,
     }];
+    // What did not work beyond the first curve, for the stop text.
     let mut notes: Vec<String> = Vec::new();
 
     // The other modes' crossings at both ends of the range.
-    let end_case = key_value(case, &settings.key, k1)?;
-    let end = Wing::new(&end_case).map_err(flutter::FlutterError::from)?;
-    let res_end = flutter::sweep(&end, &speeds, &settings.flutter)?;
+    // A sweep that fails at the high end leaves the curves from the low end standing.
+    let res_end = key_value(case, &settings.key, k1).and_then(|c| {
+        let end = Wing::new(&c).map_err(flutter::FlutterError::from)?;
+        Ok(flutter::sweep(&end, &speeds, &settings.flutter)?)
+    });
+    let res_end = match res_end {
+        Ok(r) => Some(r),
+        Err(e) => {
+            notes.push(format!("no flutter sweep at {} = {k1}: {e}", settings.key));
+            None
+        }
+    };
     let neutral = settings.flutter.neutral;
     let mut starts = mode_starts(&res, k0, neutral, StartDirection::IncreasingP);
-    starts.extend(mode_starts(
-        &res_end,
-        k1,
-        neutral,
-        StartDirection::DecreasingP,
-    ));
+    if let Some(r) = &res_end {
+        starts.extend(mode_starts(r, k1, neutral, StartDirection::DecreasingP));
+    }
     let du = (u1 - u0) / (settings.sweep_points - 1) as f64;
     let two_pi = 2.0 * std::f64::consts::PI;
     // A start lies on a traced curve when a point of it is at the start's key value, within
@@ -566,25 +598,7 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
         if covered(&curves, s) {
             continue;
         }
-        let traced = (|| -> Result<HopfCurve, MapError> {
-            let c = key_value(case, &settings.key, s.value)?;
-            let wing = Wing::new(&c).map_err(flutter::FlutterError::from)?;
-            let x = statics::equilibrium(&wing, s.speed, &settings.flutter.statics)?;
-            let model = Model::new(&wing, s.speed).map_err(flutter::FlutterError::from)?;
-            let pair = flutter::pair_near(&model, &x, s.frequency_hz)?;
-            let start = CurveStart {
-                y: model.steady_state(&x),
-                p1: s.value,
-                p2: s.speed,
-                direction: s.direction.clone(),
-            };
-            Ok(hopf_curve_near(
-                &mut family,
-                &start,
-                pair.value.im.abs(),
-                &cs,
-            )?)
-        })();
+        let traced = trace_from(case, settings, &mut family, &cs, s);
         match traced {
             Ok(curve) => curves.push(Traced {
                 mode: s.mode.clone(),
@@ -644,10 +658,9 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
                 continue;
             }
             let f2 = d.lambda2.im / two_pi;
-            let named = if (d.p1 - k0).abs() <= (k1 - d.p1).abs() {
-                mode_named(&res, d.p2, f2)
-            } else {
-                mode_named(&res_end, d.p2, f2)
+            let named = match &res_end {
+                Some(r) if (k1 - d.p1).abs() < (d.p1 - k0).abs() => mode_named(r, d.p2, f2),
+                _ => mode_named(&res, d.p2, f2),
             };
             // Both ways from the crossing, as one curve: the decreasing half reversed, then
             // the increasing half without its repeated start.
