@@ -529,3 +529,72 @@ fn two_flutter_modes_cross_in_torsional_stiffness_on_hale() {
         "the flutter mode switches"
     );
 }
+
+/// Issue 14, item 1, branch switching: with the speed window 33–45 m/s the chordwise mode's
+/// curve has no crossing at either end of the GJ range (at 1.2e4 N m² chord-1 is unstable
+/// across the whole window), so no sweep starts it; the map finds the crossing on
+/// torsion-1's curve and switches there onto chord-1's curve (both ways). The crossing and
+/// every tenth point of the switched curve (away from its turning point in GJ) are checked against the flutter analysis'
+/// eigenvalues at fixed GJ: the mode's Re λ changes sign within ±1e-6 m/s.
+#[test]
+fn map_switches_onto_the_chordwise_mode_at_the_crossing_on_hale() {
+    let case = case::load(Some("hale"), &[]).unwrap();
+    let key = "wing.gj";
+    let map = flutter_map(&case, &MapSettings::new(key, HALE_GJ, (33.0, 45.0))).unwrap();
+    let crossings: Vec<(f64, f64)> = map
+        .special_points
+        .iter()
+        .filter(|s| s.kind == "mode-crossing")
+        .map(|s| (s.param, s.speed_m_s))
+        .collect();
+    assert_eq!(crossings.len(), 1, "{:?}", map.special_points);
+    let (g_x, u_x) = crossings[0];
+    let switched: Vec<&MapHopfPoint> = map.hopf_curve.iter().filter(|p| p.curve == 1).collect();
+    assert!(switched.len() > 10, "{}", map.stop);
+    assert!(
+        switched.iter().all(|p| p.mode == "chord-1"),
+        "{}",
+        switched[0].mode
+    );
+    assert!(map
+        .hopf_curve
+        .iter()
+        .all(|p| p.curve <= 1 && (p.curve == 1 || p.mode == "torsion-1")));
+    let delta = 1e-6;
+    let crosses = |value: f64, u: f64, f: f64| {
+        growth_at(&case, key, value, u - delta, f) * growth_at(&case, key, value, u + delta, f)
+            < 0.0
+    };
+    // Near its turning point in GJ the curve runs along U, where Re λ along U at fixed GJ
+    // touches zero rather than crossing it: those points are left out.
+    let u_tp: Vec<f64> = map
+        .special_points
+        .iter()
+        .filter(|s| s.kind == "turning-point-param")
+        .map(|s| s.speed_m_s)
+        .collect();
+    for p in switched.iter().step_by(10) {
+        if u_tp.iter().any(|u| (p.speed_m_s - u).abs() < 0.5) {
+            continue;
+        }
+        assert!(
+            crosses(p.param, p.speed_m_s, p.frequency_hz),
+            "chord-1 at GJ = {}: Re λ does not change sign at {} m/s",
+            p.param,
+            p.speed_m_s
+        );
+    }
+    // The switched curve passes through the crossing, where torsion-1 crosses as well.
+    let torsion_f = map
+        .hopf_curve
+        .iter()
+        .filter(|p| p.curve == 0)
+        .min_by(|a, b| (a.param - g_x).abs().total_cmp(&(b.param - g_x).abs()))
+        .unwrap()
+        .frequency_hz;
+    assert!(crosses(g_x, u_x, torsion_f), "torsion-1 at the crossing");
+    assert!(
+        crosses(g_x, u_x, switched[0].frequency_hz),
+        "chord-1 at the crossing"
+    );
+}
