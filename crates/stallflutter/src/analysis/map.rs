@@ -1324,7 +1324,12 @@ pub fn table(r: &MapResult) -> String {
         "{:>14} {:>12} {:>12}  criticality",
         "param", "U (m/s)", "f (Hz)"
     );
-    for p in &r.hopf_curve {
+    // With several curves (one per mode) each starts with a line naming it.
+    let several = r.hopf_curve.iter().any(|p| p.curve > 0);
+    for (i, p) in r.hopf_curve.iter().enumerate() {
+        if several && (i == 0 || r.hopf_curve[i - 1].curve != p.curve) {
+            let _ = writeln!(s, "curve {} ({}):", p.curve, p.mode);
+        }
         let _ = writeln!(
             s,
             "{:>14.6} {:>12.6} {:>12.5}  {}",
