@@ -467,6 +467,8 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
                 usage_ensure!(h >= 1, "--harmonics {h}: need at least 1");
                 settings.harmonics = h;
             }
+            // Bad input (a key the case does not have, a value it refuses) writes nothing.
+            map::check(&case, &settings)?;
             let claimed = claim(out.as_deref())?;
             let result = map::map(&case, &settings)?;
             if json {
