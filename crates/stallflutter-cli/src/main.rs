@@ -79,6 +79,15 @@ enum Command {
         /// A small search (seconds; for a quick look and tests).
         #[arg(long)]
         quick: bool,
+        /// The mechanism calibration: the lead e0 of the e-term fitted with the literal c/4
+        /// model held, each candidate judged by a time-marching sweep (minutes; non-physical,
+        /// docs/calibration.md).
+        #[arg(long, conflicts_with_all = ["quick", "stall_dynamics_candidates"])]
+        mechanism: bool,
+        /// Add the stall-dynamics candidates (the lead e0 and the moment's e law) as choices
+        /// of the fit: nine times its combinations (hours).
+        #[arg(long)]
+        stall_dynamics_candidates: bool,
         /// Continue an interrupted run into the same DIR: candidates already on record
         /// (calibration_candidates.jsonl) are not evaluated again (docs/reliability.md).
         #[arg(long)]
@@ -463,12 +472,23 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
             study(&file, &out, so)?;
             finish(claimed)?;
         }
-        Command::Calibrate { out, quick, resume } => {
-            let settings = if quick {
+        Command::Calibrate {
+            out,
+            quick,
+            mechanism,
+            stall_dynamics_candidates,
+            resume,
+        } => {
+            let mut settings = if quick {
                 calibrate::CalibrationSettings::quick()
+            } else if mechanism {
+                calibrate::CalibrationSettings::mechanism()
             } else {
                 calibrate::CalibrationSettings::default()
             };
+            if stall_dynamics_candidates {
+                settings = settings.with_stall_dynamics_candidates();
+            }
             let claimed = claim(Some(&out))?;
             let r =
                 calibrate::calibrate_recorded(&Wing::new(&case)?, &settings, Some(&out), resume)?;

@@ -277,3 +277,94 @@ fn invalid_settings_are_reported() {
     ));
     assert!(apply(&base, &settings(&[("damping.torsion", "-1")])).is_err());
 }
+
+/// The mechanism calibration (docs/calibration.md, "The mechanism calibration") on a reduced
+/// version: a 2-point grid of the lead e0 (3.5 and 5), short sweeps, no pattern steps, the
+/// jump down as the only target. It must choose the e0 whose jump down, measured here by an
+/// independent time-marching sweep of the full model with that e0 set as `--set` would (the
+/// study: 31.0 and about 33.5 m/s), is nearer the paper's 33.5 m/s; it must record the lead in
+/// every candidate's physical violations and read the chosen e0 back through its template.
+#[test]
+fn mechanism_calibration_chooses_the_lead_nearer_the_jump_down() {
+    use stallflutter::analysis::sweep::{self, Direction, SweepSettings};
+    use stallflutter::analysis::time_march::MarchSettings;
+    seq();
+    let (lo, hi) = (3.5, 5.0);
+    let mut cal = CalibrationSettings::mechanism();
+    let cs = calibrate::ConfirmSettings {
+        speeds: (0..=9).map(|k| 32.5 + 0.5 * k as f64).collect(),
+        settle_s: 20.0,
+        sample_s: 5.0,
+        rtol: 1e-6,
+    };
+    cal.measure.sweep = Some(cs.clone());
+    cal.parameters[0].grid = vec![lo, hi];
+    cal.parameters[0].lower = lo;
+    cal.parameters[0].upper = hi;
+    cal.targets.retain(|t| t.quantity == Quantity::JumpDown);
+    assert_eq!(cal.targets.len(), 1);
+    cal.pattern.max_evaluations = 0;
+    cal.confirm = None;
+    let base = Case::tang_dowell_mechanism();
+    let r = calibrate::calibrate(&Wing::new(&base).unwrap(), &cal).unwrap();
+
+    // The independent measurement: the full model's sweep at each e0, its jump down read as
+    // the last sustained LCO (peak |α| past the stall angle) going down before any divergence.
+    let target = stallflutter::reference::paper().time_marching.jump_down_m_s;
+    let jump_down = |e0: f64| -> Option<f64> {
+        let c = case::load(
+            Some("tang-dowell-mechanism"),
+            &[format!("aero.stall.e=[{e0}, -0.6]")],
+        )
+        .unwrap();
+        let st = SweepSettings {
+            march: MarchSettings {
+                rtol: cs.rtol,
+                settle: cs.settle_s,
+                sample: cs.sample_s,
+                ..MarchSettings::default()
+            },
+            statics: Default::default(),
+            speeds: cs.speeds.clone(),
+            direction: Direction::Both,
+        };
+        let s = sweep::run(&Wing::new(&c).unwrap(), &st, None, false, &|_| {}).unwrap();
+        let alpha_st = c.aero.stall.angle_deg;
+        let mut last = None;
+        for rec in &s.down {
+            if rec.state == Response::Diverged {
+                break;
+            }
+            if rec.state == Response::Lco && rec.peak_alpha_deg >= alpha_st {
+                last = Some(rec.speed_m_s);
+            }
+        }
+        last
+    };
+    let (d_lo, d_hi) = (jump_down(lo).unwrap(), jump_down(hi).unwrap());
+    assert_ne!(d_lo, d_hi, "the two leads must differ in jump down");
+    let nearer = if (d_lo - target).abs() < (d_hi - target).abs() {
+        lo
+    } else {
+        hi
+    };
+    let chosen = r.parameters[0].value;
+    assert_eq!(
+        chosen, nearer,
+        "jump downs {d_lo} (e0 {lo}), {d_hi} (e0 {hi})"
+    );
+    assert_eq!(
+        r.best.setting("aero.stall.e"),
+        Some(format!("[{nearer:?}, -0.6]").as_str())
+    );
+    // The calibration measured the same jump down as the independent sweep.
+    assert_eq!(
+        measured(&r.best, Quantity::JumpDown),
+        if nearer == lo { d_lo } else { d_hi }
+    );
+    assert!(r.evaluated.iter().all(|e| e
+        .physical_violations
+        .iter()
+        .any(|v| v.contains("aero.stall.e[0]"))));
+    assert!(r.best_physical.is_none());
+}

@@ -32,22 +32,50 @@ pub struct Confirmation {
     pub rows: Vec<sweep::AblationRow>,
 }
 
-/// Time-marching sweep up and down with the ablation (spec §6.5–§6.6), reduced per `cs`, scored
-/// against `targets` (U_F and the band's lower end stand for the jump speeds up and down).
+/// What the time-marching sweep up and down and its ablation show of a candidate (spec §6.5,
+/// §6.6), counting only sustained LCOs (peak |α| at or past the stall angle; see
+/// [`sweep_measures`]). It sees the stall model as it is (every e-term variant, the onset
+/// gate), where the classical HB takes a, r, e at the RMS ΔC_L.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct SweepMeasures {
+    /// Jump up of the full model's sweep (m/s).
+    pub jump_up_m_s: Option<f64>,
+    /// Jump down of the full model's sweep (m/s).
+    pub jump_down_m_s: Option<f64>,
+    /// Highest up-sweep speed with a sustained LCO before any divergence (m/s).
+    pub bounded_to_m_s: Option<f64>,
+    /// Largest tip twist RMS of the full model's sustained LCOs, up and down (degrees).
+    pub max_tip_twist_rms_deg: Option<f64>,
+    /// Largest peak |α| of the full model's sustained LCOs, up and down (degrees).
+    pub max_peak_alpha_deg: Option<f64>,
+    /// Jump up with a linear structure, stall kept (m/s).
+    pub stall_only_jump_up_m_s: Option<f64>,
+    /// Jump down with a linear structure, stall kept (m/s).
+    pub stall_only_jump_down_m_s: Option<f64>,
+    /// Linear flutter speed of the stall-only configuration (m/s; spec §6.2).
+    pub stall_only_flutter_speed_m_s: Option<f64>,
+    /// Stall-alone hysteresis: how far below its own U_F the stall-only sweep keeps a
+    /// sustained LCO on the way down (m/s; 0 when it keeps none below U_F; None: no sustained
+    /// LCO at all).
+    pub stall_only_band_m_s: Option<f64>,
+    /// Any bounded LCO with the stall off.
+    pub structural_only_lco: bool,
+    /// Largest step of the sweep's speeds (m/s): the resolution of the jump speeds.
+    pub step_m_s: f64,
+}
+
+/// Time-marching sweep up and down with the ablation (spec §6.5–§6.6) of `case`, reduced per
+/// `cs`: its [`SweepMeasures`] and the sweep of each configuration (without stored states).
 ///
 /// A run counts as a sustained LCO only when its peak |α| passes the stall angle: below stall
 /// the model is linear in the aerodynamics, so with a linear structure (and, as measured, with
 /// the quadratic one) an oscillation that never stalls and is below U_F is a slowly decaying
 /// transient that the sweep's RMS threshold alone would call an LCO.
-pub fn confirmation(
-    base: &Case,
-    settings: &Settings,
+pub fn sweep_measures(
+    case: &Case,
     cs: &ConfirmSettings,
-    targets: &[Target],
     control: &crate::control::Control,
-) -> Result<Confirmation, CalibrationError> {
-    let case = apply(base, settings)?;
-    let paper = crate::reference::paper().time_marching;
+) -> Result<(SweepMeasures, Vec<sweep::AblationRow>), CalibrationError> {
     let alpha_st = case.aero.stall.angle_deg;
     let sweep_settings = SweepSettings {
         march: MarchSettings {
@@ -61,7 +89,7 @@ pub fn confirmation(
         direction: sweep::Direction::Both,
     };
     let rows: Vec<sweep::AblationRow> = sweep::ablation(
-        &Wing::new(&case)?,
+        &Wing::new(case)?,
         &sweep_settings,
         None,
         false,
@@ -108,12 +136,15 @@ pub fn confirmation(
     // that configuration, where the rest state is stable. (The jump up is no measure of it:
     // near U_F the cycle grows over minutes, longer than a reduced sweep waits.) No sustained
     // LCO at all: the quantity does not exist, as in the fast chain.
-    let stall_case = Ablation::StallOnly.apply(&case);
+    let stall_case = Ablation::StallOnly.apply(case);
     let speeds = BranchSettings::default().flutter_speeds;
     let stall_uf = flutter::sweep(
         &Wing::new(&stall_case)?,
         &speeds,
-        &flutter::FlutterSettings::default(),
+        &flutter::FlutterSettings {
+            control: control.quiet(),
+            ..flutter::FlutterSettings::default()
+        },
     )?
     .flutter_speed_m_s;
     let stall_band = match (sd, stall_uf) {
@@ -131,26 +162,45 @@ pub fn confirmation(
         .windows(2)
         .map(|w| w[1] - w[0])
         .fold(0.0, f64::max);
-    let residuals = targets
+    Ok((
+        SweepMeasures {
+            jump_up_m_s: jump_up,
+            jump_down_m_s: jump_down,
+            bounded_to_m_s: bounded_to,
+            max_tip_twist_rms_deg: max_tw,
+            max_peak_alpha_deg: max_pa,
+            stall_only_jump_up_m_s: su,
+            stall_only_jump_down_m_s: sd,
+            stall_only_flutter_speed_m_s: stall_uf,
+            stall_only_band_m_s: stall_band,
+            structural_only_lco,
+            step_m_s: step,
+        },
+        rows,
+    ))
+}
+
+/// The targets scored on a sweep: U_F and the band's lower end stand for the paper's jump
+/// speeds up and down (σ one step of the sweep, [`tm_target`]); every other target reads its
+/// quantity's sweep value ([`Quantity::sweep_value`]).
+pub fn sweep_residuals(targets: &[Target], s: &SweepMeasures) -> Vec<Residual> {
+    let paper = crate::reference::paper().time_marching;
+    targets
         .iter()
         .map(|t| {
-            let (t, v) = match t.quantity {
-                Quantity::FlutterSpeed => (
-                    tm_target(t, "time-marching jump up", paper.jump_up_m_s, step),
-                    jump_up,
-                ),
-                Quantity::BandLower => (
-                    tm_target(t, "time-marching jump down", paper.jump_down_m_s, step),
-                    jump_down,
-                ),
-                Quantity::BoundedTo => (t.clone(), bounded_to),
-                Quantity::TipTwistRms => (t.clone(), max_tw),
-                Quantity::PeakAlpha => (t.clone(), max_pa),
-                Quantity::StallOnlyBand => (t.clone(), stall_band),
-                Quantity::StructuralOnlyLco => {
-                    (t.clone(), Some(if structural_only_lco { 1.0 } else { 0.0 }))
+            let t = match t.quantity {
+                Quantity::FlutterSpeed => {
+                    tm_target(t, "time-marching jump up", paper.jump_up_m_s, s.step_m_s)
                 }
+                Quantity::BandLower => tm_target(
+                    t,
+                    "time-marching jump down",
+                    paper.jump_down_m_s,
+                    s.step_m_s,
+                ),
+                _ => t.clone(),
             };
+            let v = t.quantity.sweep_value(s);
             Residual {
                 name: t.name.clone(),
                 quantity: t.quantity,
@@ -159,18 +209,31 @@ pub fn confirmation(
                 residual: t.residual(v),
             }
         })
-        .collect();
+        .collect()
+}
+
+/// Time-marching sweep up and down with the ablation (spec §6.5–§6.6), reduced per `cs`, scored
+/// against `targets` ([`sweep_measures`], [`sweep_residuals`]).
+pub fn confirmation(
+    base: &Case,
+    settings: &Settings,
+    cs: &ConfirmSettings,
+    targets: &[Target],
+    control: &crate::control::Control,
+) -> Result<Confirmation, CalibrationError> {
+    let case = apply(base, settings)?;
+    let (s, rows) = sweep_measures(&case, cs, control)?;
     Ok(Confirmation {
         settings: settings.clone(),
-        jump_up_m_s: jump_up,
-        jump_down_m_s: jump_down,
-        bounded_to_m_s: bounded_to,
-        max_tip_twist_rms_deg: max_tw,
-        max_peak_alpha_deg: max_pa,
-        stall_only_jump_up_m_s: su,
-        stall_only_jump_down_m_s: sd,
-        structural_only_lco,
-        residuals,
+        jump_up_m_s: s.jump_up_m_s,
+        jump_down_m_s: s.jump_down_m_s,
+        bounded_to_m_s: s.bounded_to_m_s,
+        max_tip_twist_rms_deg: s.max_tip_twist_rms_deg,
+        max_peak_alpha_deg: s.max_peak_alpha_deg,
+        stall_only_jump_up_m_s: s.stall_only_jump_up_m_s,
+        stall_only_jump_down_m_s: s.stall_only_jump_down_m_s,
+        structural_only_lco: s.structural_only_lco,
+        residuals: sweep_residuals(targets, &s),
         rows,
     })
 }

@@ -547,6 +547,11 @@ pub struct Measures {
     pub stall_only: BranchMeasures,
     /// Stall off, structural nonlinearity kept (spec §6.6): fold rule cut by Floquet checks.
     pub structural_only: BranchMeasures,
+    /// The time-marching sweep and ablation, when the candidate was judged by it
+    /// ([`MeasureSettings::sweep`]); then every LCO quantity is read from here, the HB fields
+    /// are empty (not traced) and `full` holds only the eigenvalue flutter point.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<SweepMeasures>,
 }
 
 /// Settings of one candidate's measurement.
@@ -559,6 +564,13 @@ pub struct MeasureSettings {
     pub checks: StabilityChecks,
     /// The time-marching boundedness check above U_F (spec §6.5).
     pub bounded: BoundedCheckSettings,
+    /// Judge the candidate by the confirm stage's time-marching sweep up and down with its
+    /// ablation ([`sweep_measures`]) instead of the classical HB chain (None: the HB chain).
+    /// The sweep sees the stall model as it is, where the classical HB takes a, r, e at the
+    /// RMS ΔC_L and misjudges e-term variants; it costs about 15 s of one core per candidate
+    /// on the paper's wing at 0.5 m/s steps (docs/calibration.md, "The mechanism calibration").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<ConfirmSettings>,
 }
 
 /// The cache key of a candidate's stall-off measurement: the stall-off case (spec §6.6) with
@@ -597,6 +609,9 @@ pub fn measure(
     cache: Option<&StructuralCache>,
 ) -> Result<Measures, CalibrationError> {
     let b = &settings.branch;
+    if let Some(cs) = &settings.sweep {
+        return measure_by_sweep(case, b, cs);
+    }
     let full = measure_branch(&Wing::new(case)?, b)?;
     let bounded = bounded_check(&full, &settings.bounded)?;
     let full = branch_measures(full, b, None)?;
@@ -628,5 +643,43 @@ pub fn measure(
         bounded,
         stall_only,
         structural_only,
+        sweep: None,
+    })
+}
+
+/// [`measure`] by the time-marching sweep: the eigenvalue flutter point (spec §6.2, the same
+/// sweep that starts the HB branch) and [`sweep_measures`].
+fn measure_by_sweep(
+    case: &Case,
+    b: &BranchSettings,
+    cs: &ConfirmSettings,
+) -> Result<Measures, CalibrationError> {
+    let speeds = &b.flutter_speeds;
+    let fl = flutter::sweep(
+        &Wing::new(case)?,
+        speeds,
+        &flutter::FlutterSettings {
+            control: b.control.quiet(),
+            ..flutter::FlutterSettings::default()
+        },
+    )?;
+    // `check` asks for at least two flutter speeds.
+    let Some(u_f) = fl.flutter_speed_m_s else {
+        return Err(HbError::NoHopf {
+            lo: speeds[0],
+            hi: speeds[speeds.len() - 1],
+        }
+        .into());
+    };
+    let (sweep, _) = sweep_measures(case, cs, &b.control)?;
+    Ok(Measures {
+        full: BranchMeasures {
+            hopf_speed_m_s: u_f,
+            hopf_frequency_hz: fl.flutter_frequency_hz.unwrap_or_default(),
+            stop: "not traced: judged by the time-marching sweep".into(),
+            ..BranchMeasures::default()
+        },
+        sweep: Some(sweep),
+        ..Measures::default()
     })
 }

@@ -144,6 +144,33 @@ pub struct Parameter {
     pub step: f64,
     /// Why these bounds: the physical or published argument (spec §9), shown in the report.
     pub why: String,
+    /// The TOML text of the key's value with `{}` where the parameter's number goes, for a
+    /// number inside a larger value (`"[{}, -0.6]"`: the first element of `aero.stall.e`, a
+    /// key that `--set` takes whole); None: the value is the number itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub template: Option<String>,
+}
+
+impl Parameter {
+    /// The TOML text of the key's value at `v` (through [`Parameter::template`]).
+    pub fn value_text(&self, v: f64) -> String {
+        match &self.template {
+            Some(t) => t.replacen("{}", &number(v), 1),
+            None => number(v),
+        }
+    }
+
+    /// The number in a value text written by [`Parameter::value_text`] (None: not of that form).
+    pub fn read(&self, text: &str) -> Option<f64> {
+        let inner = match &self.template {
+            Some(t) => {
+                let (pre, post) = t.split_once("{}")?;
+                text.strip_prefix(pre)?.strip_suffix(post)?
+            }
+            None => text,
+        };
+        inner.trim().parse().ok()
+    }
 }
 
 /// A discrete setting: each option is a TOML value text; one option means held fixed.
@@ -228,6 +255,7 @@ fn default_parameters(a0: f64) -> Vec<Parameter> {
             start: 0.0045,
             step: 0.0005,
             why: "modal damping ratio of torsion modes: 0 to the gust paper's 0.031 (spec §2)".into(),
+            template: None,
         },
         Parameter {
             key: "damping.bending".into(),
@@ -237,6 +265,7 @@ fn default_parameters(a0: f64) -> Vec<Parameter> {
             start: 0.02,
             step: 0.005,
             why: "modal damping ratio of bending modes: 0 to 0.031 (spec §2, §9)".into(),
+            template: None,
         },
         Parameter {
             key: "aero.stall.angle_deg".into(),
@@ -246,6 +275,7 @@ fn default_parameters(a0: f64) -> Vec<Parameter> {
             start: 9.0,
             step: 0.4,
             why: "6–12° (spec §9) and C_Lmax = a0 α_st in 0.8–1.0".into(),
+            template: None,
         },
         Parameter {
             key: "aero.stall.lift_slope".into(),
@@ -255,6 +285,7 @@ fn default_parameters(a0: f64) -> Vec<Parameter> {
             start: a0,
             step: 0.75,
             why: "post-stall slope a0 − a_nL in −3…+1 /rad: the low-Re NACA 0012 lift stops rising past C_Lmax and stays on a plateau, so the long-range slope is near 0".into(),
+            template: None,
         },
         Parameter {
             key: "aero.stall.moment_slope".into(),
@@ -264,6 +295,7 @@ fn default_parameters(a0: f64) -> Vec<Parameter> {
             start: 0.0,
             step: 0.25,
             why: "a_nM ≥ 0 (nose-down or zero break, spec §9), at most 2 /rad (a C_M drop of 0.35 at 10° past stall)".into(),
+            template: None,
         },
     ]
 }
@@ -342,6 +374,103 @@ impl CalibrationSettings {
         s
     }
 
+    /// The mechanism calibration (docs/calibration.md, "The mechanism calibration"): the
+    /// lead e0 of the e-term, e = e0 + e2 ΔC_L² with Table 1's e2 = −0.6, as a continuous
+    /// parameter in [0, 10], every other setting held at the `tang-dowell-mechanism` values
+    /// (the literal deficit at c/4, α_st 8°, a_nL 5.9, a_nM 0, damping 0.019/0.0046). Each
+    /// candidate is judged by the time-marching sweep with its ablation
+    /// ([`MeasureSettings::sweep`]: 32–38.5 m/s in 0.25 m/s steps, 40 s + 10 s, up then down),
+    /// against [`sweep_targets`]; the best is confirmed on the paper's protocol (50 s + 50 s).
+    /// Every e0 > 0 is a physical violation: Table 1's e is a lag. About 20 candidates, minutes.
+    pub fn mechanism() -> Self {
+        let speeds: Vec<f64> = (0..=26).map(|k| 32.0 + 0.25 * k as f64).collect();
+        let sweep = ConfirmSettings {
+            speeds: speeds.clone(),
+            settle_s: 40.0,
+            sample_s: 10.0,
+            rtol: 1e-6,
+        };
+        let held = |key: &str, value: &str, why: &str| Choice {
+            key: key.into(),
+            options: vec![value.into()],
+            why: why.into(),
+        };
+        let mechanism = "held at the tang-dowell-mechanism value (docs/calibration.md, \"The mechanism variant\")";
+        CalibrationSettings {
+            parameters: vec![Parameter {
+                key: "aero.stall.e".into(),
+                lower: 0.0,
+                upper: 10.0,
+                grid: vec![0.0, 3.0, 3.5, 4.0, 4.5, 5.0, 6.0, 8.0, 10.0],
+                start: 4.0,
+                step: 0.25,
+                why: "the constant lead e0 (semichords): 0 is Table 1 (no lead, the literal model); \
+                      10 is past the filter's quasi-static lag a/r = 6.25, a net lead, where the \
+                      study found the branch supercritical (no hysteresis); NON-PHYSICAL for every \
+                      e0 > 0"
+                    .into(),
+                template: Some("[{}, -0.6]".into()),
+            }],
+            choices: vec![
+                held(
+                    "aero.stall.deficit_moment_reference",
+                    "\"quarter-chord\"",
+                    "the literal ONERA model: the deficit acts at c/4 (spec §4.4)",
+                ),
+                held("aero.stall.angle_deg", "8.0", mechanism),
+                held(
+                    "aero.stall.lift_slope",
+                    "5.9",
+                    "a0 − a_nL = 0: the low-Re NACA 0012 plateau (the mechanism variant)",
+                ),
+                held(
+                    "aero.stall.moment_slope",
+                    "0.0",
+                    "no moment break: the literal model's zero break",
+                ),
+                held("aero.stall.filter_time_scale", "1.0", "the paper's τ = Ut/b"),
+                held("aero.stall.onset_delay_semichords", "0.0", mechanism),
+                held("aero.stall.symmetric", "true", "NACA 0012 is symmetric (spec §4.4)"),
+                held(
+                    "damping.bending",
+                    "0.019",
+                    "gives U_F = 34.63 m/s with the torsion value; U_F does not depend on e0 (no deficit below stall)",
+                ),
+                held("damping.torsion", "0.0046", mechanism),
+                held(
+                    "structure.nonlinearity",
+                    "\"quadratic\"",
+                    "the paper's structure (spec §3)",
+                ),
+                held(
+                    "tip_body.pitch_inertia",
+                    "9.753e-5",
+                    "the slender-body value (spec §2)",
+                ),
+            ],
+            targets: sweep_targets(0.25),
+            measure: MeasureSettings {
+                sweep: Some(sweep),
+                ..MeasureSettings::default()
+            },
+            refine: 1,
+            // Steps 0.25, 0.125, 0.0625 in e0: finer than any jump the sweep resolves.
+            pattern: PatternSettings {
+                min_step: 0.25,
+                max_evaluations: 12,
+            },
+            sensitivity_step: 0.05,
+            tie_tolerance: 1.0,
+            confirm: Some(ConfirmSettings {
+                speeds,
+                settle_s: 50.0,
+                sample_s: 50.0,
+                rtol: 1e-6,
+            }),
+            control: crate::control::Control::none(),
+        }
+    }
+
     /// The default fit with the stall-dynamics candidates added as choices: a
     /// constant lead e0 of the e-term (0, the study's 3.5 and 4; e2 = Table 1's −0.6) and the
     /// moment state's own e law (the lift's, or a moment lead e_M0 = 2). Every lead is a
@@ -380,6 +509,14 @@ impl CalibrationSettings {
                     "parameter `{}`: step {} must be positive",
                     p.key, p.step
                 ));
+            }
+            if let Some(t) = &p.template {
+                if t.matches("{}").count() != 1 {
+                    return bad(format!(
+                        "parameter `{}`: template `{t}` needs exactly one `{{}}`",
+                        p.key
+                    ));
+                }
             }
             if let Some(v) = p
                 .grid
@@ -507,7 +644,7 @@ fn candidate(choices: &[(String, String)], parameters: &[Parameter], x: &[f64]) 
         parameters
             .iter()
             .zip(x)
-            .map(|(p, v)| (p.key.clone(), number(*v))),
+            .map(|(p, v)| (p.key.clone(), p.value_text(*v))),
     );
     s
 }
@@ -926,7 +1063,7 @@ pub fn calibrate_recorded(
         .iter()
         .map(|p| {
             best.setting(&p.key)
-                .and_then(|v| v.parse().ok())
+                .and_then(|v| p.read(v))
                 .unwrap_or(p.start)
         })
         .collect();

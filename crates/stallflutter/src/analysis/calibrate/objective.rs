@@ -35,6 +35,12 @@ pub enum Quantity {
     StallOnlyBand,
     /// 1 when the stall-off configuration has a stable LCO, else 0.
     StructuralOnlyLco,
+    /// Jump up of the time-marching sweep (m/s, sustained LCOs; spec §6.5): measured only by
+    /// the sweep ([`MeasureSettings::sweep`]), absent from the HB chain.
+    JumpUp,
+    /// Jump down of the time-marching sweep (m/s, sustained LCOs; spec §6.5): measured only
+    /// by the sweep ([`MeasureSettings::sweep`]), absent from the HB chain.
+    JumpDown,
 }
 
 impl Quantity {
@@ -48,8 +54,16 @@ impl Quantity {
     }
 
     /// The value for `m`; None where the quantity does not exist (no stable or bounded LCO).
+    /// A candidate measured by the time-marching sweep ([`Measures::sweep`]) reads every LCO
+    /// quantity from it, the band's lower end as the jump down; U_F stays the eigenvalue one.
     pub fn value(self, m: &Measures) -> Option<f64> {
         let u_f = m.full.hopf_speed_m_s;
+        if let Some(s) = &m.sweep {
+            return match self {
+                Quantity::FlutterSpeed => Some(u_f),
+                _ => self.sweep_value(s),
+            };
+        }
         match self {
             Quantity::FlutterSpeed => Some(u_f),
             // A stable LCO without hysteresis is a band of zero width at U_F.
@@ -69,6 +83,22 @@ impl Quantity {
             } else {
                 0.0
             }),
+            Quantity::JumpUp | Quantity::JumpDown => None,
+        }
+    }
+
+    /// The value a time-marching sweep gives the quantity: U_F and the band's lower end stand
+    /// for the jumps up and down (the paper's 34.5 and 33.5 bracket the one and match the
+    /// other), the stall-only band is the stall-alone hysteresis below that configuration's U_F.
+    pub fn sweep_value(self, s: &SweepMeasures) -> Option<f64> {
+        match self {
+            Quantity::FlutterSpeed | Quantity::JumpUp => s.jump_up_m_s,
+            Quantity::BandLower | Quantity::JumpDown => s.jump_down_m_s,
+            Quantity::BoundedTo => s.bounded_to_m_s,
+            Quantity::TipTwistRms => s.max_tip_twist_rms_deg,
+            Quantity::PeakAlpha => s.max_peak_alpha_deg,
+            Quantity::StallOnlyBand => s.stall_only_band_m_s,
+            Quantity::StructuralOnlyLco => Some(if s.structural_only_lco { 1.0 } else { 0.0 }),
         }
     }
 }
@@ -285,4 +315,44 @@ pub fn physical_violations(case: &Case) -> Vec<String> {
         }
     }
     v
+}
+
+/// The paper's targets for a calibration judged by a time-marching sweep of speed step
+/// `step` (m/s; [`MeasureSettings::sweep`], [`CalibrationSettings::mechanism`]): the HB band's
+/// lower end of [`default_targets`] is replaced by the sweep's jumps up and down (the paper's
+/// 34.5 and 33.5 m/s, σ one step of the sweep, at least 0.25 m/s, since a jump is located only
+/// to a step; no jump at all: 7σ); U_F stays the eigenvalue target, and the others are read
+/// from the sweep ([`Quantity::sweep_value`]).
+pub fn sweep_targets(step: f64) -> Vec<Target> {
+    let paper = crate::reference::paper().time_marching;
+    let sigma = step.max(0.25);
+    let mut out = Vec::new();
+    for t in default_targets() {
+        if t.quantity != Quantity::BandLower {
+            out.push(t);
+            continue;
+        }
+        for (name, quantity, value) in [
+            ("time-marching jump up", Quantity::JumpUp, paper.jump_up_m_s),
+            (
+                "time-marching jump down",
+                Quantity::JumpDown,
+                paper.jump_down_m_s,
+            ),
+        ] {
+            out.push(Target {
+                name: name.into(),
+                quantity,
+                sense: Sense::Equal,
+                value,
+                paper: format!("{value} m/s (the paper's sweep, 0.25 m/s steps)"),
+                sigma,
+                missing: 7.0,
+                why: format!(
+                    "σ = one step of the sweep ({sigma} m/s): a jump is located only to a step; no jump: 7σ"
+                ),
+            });
+        }
+    }
+    out
 }

@@ -141,20 +141,31 @@ pub(super) fn verdicts(
         let f = fast(t.quantity);
         let why = match (t.quantity, m) {
             (_, None) => best.error.clone().unwrap_or_default(),
-            (Quantity::BandLower, Some(m)) if m.full.band_m_s.is_none() => {
+            (Quantity::BandLower, Some(m)) if m.sweep.is_none() && m.full.band_m_s.is_none() => {
                 "no stable LCO below U_F: no hysteresis band in the HB".into()
             }
-            (Quantity::BoundedTo, Some(m)) if m.bounded.bounded_to_m_s.is_none() => {
+            (Quantity::BoundedTo, Some(m))
+                if m.sweep.is_none() && m.bounded.bounded_to_m_s.is_none() =>
+            {
                 "no bounded LCO above U_F".into()
             }
-            (Quantity::StallOnlyBand, Some(m)) if !m.stall_only.has_stable_lco() => {
+            (Quantity::StallOnlyBand, Some(m))
+                if m.sweep.is_none() && !m.stall_only.has_stable_lco() =>
+            {
                 "with a linear structure the stall gives no stable LCO".into()
             }
-            (Quantity::StallOnlyBand, Some(m)) if m.stall_only.band_m_s.is_none() => {
+            (Quantity::StallOnlyBand, Some(m))
+                if m.sweep.is_none() && m.stall_only.band_m_s.is_none() =>
+            {
                 "with a linear structure the branch is supercritical: LCO without hysteresis".into()
             }
-            (Quantity::StructuralOnlyLco, Some(m)) if m.structural_only.has_stable_lco() => {
+            (Quantity::StructuralOnlyLco, Some(m))
+                if m.sweep.is_none() && m.structural_only.has_stable_lco() =>
+            {
                 "the structural nonlinearity alone gives a stable LCO".into()
+            }
+            (Quantity::JumpUp | Quantity::JumpDown, Some(m)) if m.sweep.is_none() => {
+                "measured only by the time-marching sweep (MeasureSettings::sweep)".into()
             }
             _ => f.map_or(String::new(), |r| match r.value {
                 Some(v) => format!("{v:.2} {} against {:.2}", t.quantity.unit(), r.target),
@@ -170,11 +181,13 @@ pub(super) fn verdicts(
             _ => push(&t.name, &t.paper, f, tm(t.quantity), why),
         }
     }
-    for (q, paper) in [
-        (Quantity::FlutterSpeed, "34.5"),
-        (Quantity::BandLower, "33.5"),
+    let has = |q: Quantity| targets.iter().any(|t| t.quantity == q);
+    for (q, paper, own) in [
+        (Quantity::FlutterSpeed, "34.5", Quantity::JumpUp),
+        (Quantity::BandLower, "33.5", Quantity::JumpDown),
     ] {
-        if let Some(r) = tm(q) {
+        // A jump that is a target of its own already has its row.
+        if let Some(r) = tm(q).filter(|_| !has(own)) {
             let why = match r.value {
                 Some(v) => format!(
                     "{v:.2} m/s against {:.2} (sweep step sets the resolution)",
