@@ -405,7 +405,8 @@ impl Case {
     }
 
     /// The mechanism variant (non-physical, labelled so in its `note`): the
-    /// literal stall model (deficit at c/4, no moment break) with a constant lead e0 = 4.
+    /// literal stall model (deficit at c/4, no moment break) with a constant lead e0 = 4.25
+    /// (chosen by `CalibrationSettings::mechanism`, docs/calibration.md).
     pub fn tang_dowell_mechanism() -> Case {
         load(Some("tang-dowell-mechanism"), &[]).expect("the built-in case is valid")
     }

@@ -368,3 +368,22 @@ fn mechanism_calibration_chooses_the_lead_nearer_the_jump_down() {
         .any(|v| v.contains("aero.stall.e[0]"))));
     assert!(r.best_physical.is_none());
 }
+
+/// The identification study's classical HB fold for the lead e0 = 4 (33.11 m/s; an
+/// experimental build, docs/calibration.md "Diagnostic: a constant phase lead"), reproduced
+/// with that lead set as `--set` would on the built-in mechanism case, whatever lead the case
+/// itself takes from the mechanism calibration.
+#[test]
+fn the_studys_lead_gives_the_studys_fold() {
+    seq();
+    let c = case::load(
+        Some("tang-dowell-mechanism"),
+        &["aero.stall.e=[4.0, -0.6]".to_string()],
+    )
+    .unwrap();
+    let b = measure_branch(&Wing::new(&c).unwrap(), &BranchSettings::default())
+        .unwrap()
+        .summary;
+    let fold = *b.fold_speeds_m_s.first().expect("a fold");
+    assert!((fold - 33.11).abs() < 0.02, "fold {fold}");
+}

@@ -18,8 +18,10 @@ fn quick_reproduction_writes_a_complete_report() {
     .unwrap();
     // The three readings, against independent statements: the literal model's HB
     // branch has no fold and no stable part (spec §4.4, independent implementation); the
-    // mechanism variant's fold is the identification study's 33.11 m/s (an experimental build;
-    // docs/calibration.md) and its structure alone gives no LCO (the paper).
+    // mechanism variant's fold, at the mechanism calibration's lead e0 = 4.25, lies between the
+    // identification study's folds at the leads that bracket it (33.11 m/s at e0 = 4, 33.32 at
+    // 4.5; an experimental build, docs/calibration.md; the 33.11 itself is checked with the
+    // study's lead in tests/calibrate.rs) and its structure alone gives no LCO (the paper).
     let kinds: Vec<ReadingKind> = r.readings.iter().map(|x| x.reading).collect();
     assert_eq!(
         kinds,
@@ -37,7 +39,7 @@ fn quick_reproduction_writes_a_complete_report() {
     assert!(lit.physical && !mech.physical);
     assert!(mech.note.as_deref().unwrap().contains("non-physical"));
     let fold = mech.hb_fold_m_s.expect("mechanism fold");
-    assert!((fold - 33.11).abs() < 0.02, "mechanism fold {fold}");
+    assert!(fold > 33.11 && fold < 33.32, "mechanism fold {fold}");
     let structural = mech
         .ablation
         .iter()

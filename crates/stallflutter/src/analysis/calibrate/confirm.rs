@@ -181,12 +181,20 @@ pub fn sweep_measures(
 }
 
 /// The targets scored on a sweep: U_F and the band's lower end stand for the paper's jump
-/// speeds up and down (σ one step of the sweep, [`tm_target`]); every other target reads its
-/// quantity's sweep value ([`Quantity::sweep_value`]).
+/// speeds up and down (σ one step of the sweep, [`tm_target`]) unless that jump is a target of
+/// its own ([`Quantity::JumpUp`], [`Quantity::JumpDown`]: then the stand-in is left out, not
+/// counted twice); every other target reads its quantity's sweep value
+/// ([`Quantity::sweep_value`]).
 pub fn sweep_residuals(targets: &[Target], s: &SweepMeasures) -> Vec<Residual> {
     let paper = crate::reference::paper().time_marching;
+    let has = |q: Quantity| targets.iter().any(|t| t.quantity == q);
     targets
         .iter()
+        .filter(|t| match t.quantity {
+            Quantity::FlutterSpeed => !has(Quantity::JumpUp),
+            Quantity::BandLower => !has(Quantity::JumpDown),
+            _ => true,
+        })
         .map(|t| {
             let t = match t.quantity {
                 Quantity::FlutterSpeed => {

@@ -567,8 +567,9 @@ pub struct MeasureSettings {
     /// Judge the candidate by the confirm stage's time-marching sweep up and down with its
     /// ablation ([`sweep_measures`]) instead of the classical HB chain (None: the HB chain).
     /// The sweep sees the stall model as it is, where the classical HB takes a, r, e at the
-    /// RMS ΔC_L and misjudges e-term variants; it costs about 15 s of one core per candidate
-    /// on the paper's wing at 0.5 m/s steps (docs/calibration.md, "The mechanism calibration").
+    /// RMS ΔC_L and misjudges e-term variants; it costs about 13 s of one core per candidate
+    /// on the paper's wing at 0.5 m/s steps, 25 s at 0.25 (docs/calibration.md, "The mechanism
+    /// calibration").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<ConfirmSettings>,
 }

@@ -380,7 +380,7 @@ impl CalibrationSettings {
     /// (the literal deficit at c/4, α_st 8°, a_nL 5.9, a_nM 0, damping 0.019/0.0046). Each
     /// candidate is judged by the time-marching sweep with its ablation
     /// ([`MeasureSettings::sweep`]: 32–38.5 m/s in 0.25 m/s steps, 40 s + 10 s, up then down),
-    /// against [`sweep_targets`]; the best is confirmed on the paper's protocol (50 s + 50 s).
+    /// against [`mechanism_targets`]; the best is confirmed on the paper's protocol (50 s + 50 s).
     /// Every e0 > 0 is a physical violation: Table 1's e is a lag. About 20 candidates, minutes.
     pub fn mechanism() -> Self {
         let speeds: Vec<f64> = (0..=26).map(|k| 32.0 + 0.25 * k as f64).collect();
@@ -448,7 +448,7 @@ impl CalibrationSettings {
                     "the slender-body value (spec §2)",
                 ),
             ],
-            targets: sweep_targets(0.25),
+            targets: mechanism_targets(0.25),
             measure: MeasureSettings {
                 sweep: Some(sweep),
                 ..MeasureSettings::default()

@@ -356,3 +356,17 @@ pub fn sweep_targets(step: f64) -> Vec<Target> {
     }
     out
 }
+
+/// The targets of the mechanism calibration ([`CalibrationSettings::mechanism`]): those of
+/// [`sweep_targets`] that the paper's mechanism is about (U_F, the jumps up and down, bounded
+/// LCOs, stall alone gives hysteresis, the structure alone gives none), without the two
+/// amplitude terms. No lead brings the tip twist near "a few degrees" (9.5° at the best, e0 =
+/// 10), and as it falls monotonically with e0 it would push the lead to its bound, where stall
+/// alone has no hysteresis left (docs/calibration.md, "The mechanism calibration"); the
+/// amplitudes are still measured and recorded with every candidate.
+pub fn mechanism_targets(step: f64) -> Vec<Target> {
+    sweep_targets(step)
+        .into_iter()
+        .filter(|t| !matches!(t.quantity, Quantity::TipTwistRms | Quantity::PeakAlpha))
+        .collect()
+}
