@@ -85,7 +85,7 @@ enum Command {
         #[arg(long, conflicts_with_all = ["quick", "stall_dynamics_candidates"])]
         mechanism: bool,
         /// Add the stall-dynamics candidates (the lead e0 and the moment's e law) as choices
-        /// of the fit: nine times its combinations (hours).
+        /// of the fit: six times its combinations (minutes of CPU; docs/calibration.md).
         #[arg(long)]
         stall_dynamics_candidates: bool,
         /// Continue an interrupted run into the same DIR: candidates already on record

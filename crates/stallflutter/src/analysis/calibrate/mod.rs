@@ -474,8 +474,9 @@ impl CalibrationSettings {
     /// The default fit with the stall-dynamics candidates added as choices: a
     /// constant lead e0 of the e-term (0, the study's 3.5 and 4; e2 = Table 1's −0.6) and the
     /// moment state's own e law (the lift's, or a moment lead e_M0 = 2). Every lead is a
-    /// physical violation ([`objective::physical_violations`]): Table 1's e is a lag. Nine
-    /// times the default's combinations (hours, not minutes).
+    /// physical violation ([`objective::physical_violations`]): Table 1's e is a lag. Six
+    /// times the default's combinations (24, 192 grid points; measured 0.37 s of CPU per
+    /// candidate, about 4 min of CPU for the whole run: docs/calibration.md).
     pub fn with_stall_dynamics_candidates(mut self) -> Self {
         self.choices.push(Choice {
             key: "aero.stall.e".into(),
