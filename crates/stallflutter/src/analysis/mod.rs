@@ -9,6 +9,7 @@ pub mod lco;
 pub mod map;
 pub mod modes;
 pub mod reproduce;
+pub mod root_angle;
 pub mod speeds;
 pub mod statics;
 pub mod sweep;

@@ -1,21 +1,25 @@
 //! The paper end to end: static response (Fig. 2), the flutter point, the classical HB branch
 //! (Fig. 3), time-marching sweeps against it (Fig. 4), the ablation of §6.6, the paper's
 //! literal stall model beside the configured one, and a root-angle study (the hysteresis map
-//! the paper only mentions). Independent parts run in parallel.
+//! the paper only mentions: the two-parameter map of [`crate::analysis::map`] in (θ0, U),
+//! [`crate::analysis::root_angle`], checked against classical HB tracings at a few angles).
+//! Independent parts run in parallel.
 //!
 //! On the paper's wing, three readings of the stall model run side by side ([`Reading`]):
 //! the literal model (deficit at c/4), the case as given (the calibrated default
 //! for `tang-dowell`) and the non-physical mechanism variant (`tang-dowell-mechanism`), each
 //! with its flutter point, classical HB branch, time-marching sweep and ablation.
 //!
-//! On any case, only the analyses that apply to it run ([`Applies`]): an LCO branch and a
-//! root-angle study need a nonlinearity, the ablation needs both, the literal stall model needs
+//! On any case, only the analyses that apply to it run ([`Applies`]): an LCO branch and the
+//! fold curve of the root-angle map need a nonlinearity (the map's flutter curve is made on any
+//! wing), the ablation needs both, the literal stall model needs
 //! stall; the speeds come from the case's `[analysis]` section or the flutter search
 //! ([`ReproduceSettings::for_case`]).
 
 use crate::analysis::flutter::{self, FlutterResult, FlutterSettings};
 use crate::analysis::harmonic_balance::{classical_branch, ClassicalSettings, HbError};
 use crate::analysis::lco::LcoBranch;
+use crate::analysis::root_angle::{self, RootAngleMap, RootAngleSettings};
 use crate::analysis::speeds::{self, SpeedsError};
 use crate::analysis::statics::{self, StaticResult, StaticSettings};
 use crate::analysis::sweep::{
@@ -45,8 +49,8 @@ pub struct ReproduceSettings {
     pub ablation: SweepSettings,
     /// The literal stall model's time marching.
     pub literal_march: SweepSettings,
-    /// Root angles (degrees) of the hysteresis map.
-    pub root_angles: Vec<f64>,
+    /// The root-angle map (range, resolution, angles checked against HB tracings).
+    pub root_angle: RootAngleSettings,
     /// Cancel flag and progress (`(parts done, parts, what finished)`) of the run;
     /// not a numerical setting, so not serialised.
     #[serde(skip)]
@@ -54,6 +58,12 @@ pub struct ReproduceSettings {
 }
 
 use speeds::grid;
+
+/// The quick root-angle map: coarser arclength steps and a smaller point budget (its fold
+/// curve may stop early, and says so).
+const QUICK_MAP_DS: f64 = 0.05;
+const QUICK_MAP_DS_MAX: f64 = 0.15;
+const QUICK_MAP_POINTS: usize = 120;
 
 fn sweep_settings(
     speeds: Vec<f64>,
@@ -84,7 +94,15 @@ impl Default for ReproduceSettings {
             march: sweep_settings(grid(32.0, 38.0, 0.25), 50.0, 50.0, Direction::Both),
             ablation: sweep_settings(grid(32.0, 38.0, 0.5), 50.0, 20.0, Direction::Both),
             literal_march: sweep_settings(vec![34.0, 35.0], 30.0, 10.0, Direction::Up),
-            root_angles: grid(0.0, 3.0, 0.5),
+            root_angle: RootAngleSettings {
+                range_deg: (0.0, 3.0),
+                rows: 13,
+                ds: 0.02,
+                ds_max: 0.05,
+                max_points: 400,
+                // The paper's angles (its Fig. 4 is at 1°).
+                check_angles: vec![0.0, 0.5, 1.0, 1.5],
+            },
             control: Control::none(),
         }
     }
@@ -141,10 +159,18 @@ impl ReproduceSettings {
                 sample.min(10.0),
                 Direction::Up,
             ),
-            root_angles: if quick {
-                vec![theta, theta + 1.0]
-            } else {
-                grid(theta, theta + 3.0, 0.5)
+            root_angle: RootAngleSettings {
+                range_deg: (theta, theta + 3.0),
+                check_angles: if quick {
+                    vec![theta, theta + 1.0]
+                } else {
+                    grid(theta, theta + 1.5, 0.5)
+                },
+                ..if quick {
+                    Self::quick().root_angle
+                } else {
+                    Self::default().root_angle
+                }
             },
             control: Control::none(),
         })
@@ -163,28 +189,20 @@ impl ReproduceSettings {
             march: sweep_settings(vec![34.0, 35.0], 35.0, 5.0, Direction::Both),
             ablation: sweep_settings(vec![34.0, 35.0], 35.0, 5.0, Direction::Both),
             literal_march: sweep_settings(vec![35.0], 20.0, 5.0, Direction::Up),
-            root_angles: vec![0.5, 1.5],
+            root_angle: RootAngleSettings {
+                range_deg: (0.0, 3.0),
+                rows: 7,
+                ds: QUICK_MAP_DS,
+                ds_max: QUICK_MAP_DS_MAX,
+                max_points: QUICK_MAP_POINTS,
+                check_angles: vec![0.5, 1.5],
+            },
             control: Control::none(),
         }
     }
 }
 
-/// Flutter speed, fold and hysteresis band at one root angle.
-#[derive(Debug, Clone, Serialize)]
-pub struct RootAnglePoint {
-    /// Root angle of attack θ0 (degrees).
-    pub root_angle_deg: f64,
-    /// Linear flutter speed U_F (m/s), if found.
-    pub flutter_speed_m_s: Option<f64>,
-    /// Frequency at U_F (Hz).
-    pub flutter_frequency_hz: Option<f64>,
-    /// Speed where the static branch folds (m/s), if it does within the sweep (spec §3.1).
-    pub fold_speed_m_s: Option<f64>,
-    /// Speeds where a stable LCO and the stable static state coexist (m/s).
-    pub coexistence_m_s: Option<[f64; 2]>,
-    /// Why no band could be computed, if none.
-    pub note: Option<String>,
-}
+pub use crate::analysis::root_angle::RootAnglePoint;
 
 /// The analyses with the paper's literal stall model ([`literal`]).
 #[derive(Debug, Clone, Serialize)]
@@ -248,8 +266,9 @@ pub struct Reproduction {
     pub ablation: Vec<AblationRow>,
     /// The literal stall model (the paper's wing only).
     pub literal: Option<LiteralModel>,
-    /// Flutter speed, fold and band against root angle (the paper's wing only).
-    pub root_angle: Vec<RootAnglePoint>,
+    /// The root-angle study: the map in (θ0, U) with its table, findings and the check
+    /// against HB tracings ([`crate::analysis::root_angle`]).
+    pub root_angle: RootAngleMap,
     /// The three readings of the stall model on the paper's wing; empty on other
     /// wings or when the ablation does not apply.
     pub readings: Vec<Reading>,
@@ -533,6 +552,20 @@ pub fn literal(case: &Case) -> Case {
     c
 }
 
+/// The speed window of the root-angle map: the flutter sweep's range (the map's curves, the
+/// upper branch of a closed flutter tongue and the divergence curve, lie beyond the LCO
+/// window), else the LCO window.
+fn map_speeds(settings: &ReproduceSettings) -> (f64, f64) {
+    match (
+        settings.flutter_speeds.first(),
+        settings.flutter_speeds.last(),
+    ) {
+        (Some(&a), Some(&b)) if a < b => (a, b),
+        _ => settings.hb_range,
+    }
+}
+
+/// The one-parameter classical HB branch at root angle `deg`: the map's check.
 fn root_angle_point(case: &Case, deg: f64, settings: &ReproduceSettings) -> RootAnglePoint {
     let mut c = case.clone();
     c.environment.root_angle_deg = deg;
@@ -622,8 +655,8 @@ pub fn reproduce_recorded(
     // The parts run in parallel, so progress counts finished parts; each part gets the
     // cancel flag only.
     let control = settings.control.quiet();
-    let parts = 3
-        + 2 * usize::from(applies.lco)
+    let parts = 4
+        + usize::from(applies.lco)
         + usize::from(applies.ablation)
         + 2 * usize::from(applies.literal);
     let finished = std::sync::atomic::AtomicUsize::new(0);
@@ -638,55 +671,72 @@ pub fn reproduce_recorded(
         control: control.clone(),
         ..settings.hb.clone()
     };
-    let (frequency_domain, time_domain) = rayon::join(
-        || -> Result<_, ReproduceError> {
-            let st = statics::sweep_with(
-                wing,
-                &settings.static_speeds,
-                &StaticSettings::default(),
-                &control,
-            )?;
-            progress("static response done");
-            let fl = flutter::sweep(
-                wing,
-                &settings.flutter_speeds,
-                &FlutterSettings {
-                    control: control.clone(),
-                    ..FlutterSettings::default()
+    // The root-angle study: the map in (θ0, U) beside the HB tracings at the check angles.
+    let root_study = || -> RootAngleMap {
+        use rayon::prelude::*;
+        let ra = &settings.root_angle;
+        let speeds = map_speeds(settings);
+        let (map, tracings) = rayon::join(
+            || {
+                root_angle::run_map(case, speeds, ra, applies.lco, &control)
+                    .map_err(|e| e.to_string())
+            },
+            || -> Vec<RootAnglePoint> {
+                if applies.lco {
+                    ra.check_angles
+                        .par_iter()
+                        .map(|&d| root_angle_point(case, d, settings))
+                        .collect()
+                } else {
+                    Vec::new()
+                }
+            },
+        );
+        progress("root-angle map done");
+        root_angle::assemble(ra, speeds, map, tracings)
+    };
+    let ((frequency_domain, root_angle), time_domain) = rayon::join(
+        || {
+            rayon::join(
+                || -> Result<_, ReproduceError> {
+                    let st = statics::sweep_with(
+                        wing,
+                        &settings.static_speeds,
+                        &StaticSettings::default(),
+                        &control,
+                    )?;
+                    progress("static response done");
+                    let fl = flutter::sweep(
+                        wing,
+                        &settings.flutter_speeds,
+                        &FlutterSettings {
+                            control: control.clone(),
+                            ..FlutterSettings::default()
+                        },
+                    )?;
+                    progress("flutter sweep done");
+                    let (hb, hb_err) = if applies.lco {
+                        let hb = classical_branch(wing, &hb_settings)?;
+                        progress("classical HB branch done");
+                        (Some(hb), None)
+                    } else {
+                        (None, Some(LINEAR_SYSTEM.to_string()))
+                    };
+                    let lit = applies.literal.then(|| {
+                        let r = match Wing::new(&literal(case))
+                            .map_err(HbError::from)
+                            .and_then(|w| classical_branch(&w, &hb_settings))
+                        {
+                            Ok(b) => (Some(b), None),
+                            Err(e) => (None, Some(e.to_string())),
+                        };
+                        progress("literal model HB done");
+                        r
+                    });
+                    Ok((st, fl, hb, hb_err, lit))
                 },
-            )?;
-            progress("flutter sweep done");
-            let (hb, hb_err) = if applies.lco {
-                let hb = classical_branch(wing, &hb_settings)?;
-                progress("classical HB branch done");
-                (Some(hb), None)
-            } else {
-                (None, Some(LINEAR_SYSTEM.to_string()))
-            };
-            let lit = applies.literal.then(|| {
-                let r = match Wing::new(&literal(case))
-                    .map_err(HbError::from)
-                    .and_then(|w| classical_branch(&w, &hb_settings))
-                {
-                    Ok(b) => (Some(b), None),
-                    Err(e) => (None, Some(e.to_string())),
-                };
-                progress("literal model HB done");
-                r
-            });
-            use rayon::prelude::*;
-            let roots: Vec<RootAnglePoint> = if applies.lco {
-                let r = settings
-                    .root_angles
-                    .par_iter()
-                    .map(|&d| root_angle_point(case, d, settings))
-                    .collect();
-                progress("root-angle study done");
-                r
-            } else {
-                Vec::new()
-            };
-            Ok((st, fl, hb, hb_err, lit, roots))
+                root_study,
+            )
         },
         || -> Result<_, ReproduceError> {
             let (march, rest) = rayon::join(
@@ -743,7 +793,7 @@ pub fn reproduce_recorded(
             Ok((march, abl, lit))
         },
     );
-    let (statics, flutter, hb, hb_error, lit_hb, root_angle) = frequency_domain?;
+    let (statics, flutter, hb, hb_error, lit_hb) = frequency_domain?;
     let (march, ablation, lit_march) = time_domain?;
     // Parts that record their failure as a note (the literal HB, the root angles) would
     // hold "cancelled" as a result.
