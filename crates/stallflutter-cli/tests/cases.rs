@@ -362,6 +362,57 @@ fn march_below_flutter_comes_to_rest_on_every_case() {
     }
 }
 
+/// The root-angle section of a reproduction: at the case's own root angle the map's flutter
+/// speed is the reproduction's (flutter sweeps with bisection to 1e-4 m/s, the map's value
+/// to within its interpolation error estimate), a linear
+/// wing says that it is linear, and where the map says the flutter boundary closes, the
+/// flutter sweep at the end of the range finds no flutter point (an independent analysis).
+fn root_angle_section_says_why(case: &str, dir: &std::path::Path, html: &str) {
+    let r: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("reproduction.json")).unwrap())
+            .unwrap();
+    let ra = &r["root_angle"];
+    let findings: Vec<&str> = ra["findings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    assert!(html.contains("Root-angle map"), "{case}");
+    for f in &findings {
+        assert!(html.contains(&f.replace('&', "&amp;")), "{case}: {f}");
+    }
+    // The row at the case's own root angle (the first one on a wing other than the paper's).
+    let theta = f(&r["statics"]["root_angle_deg"]);
+    let row = ra["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| f(&p["root_angle_deg"]) == theta)
+        .unwrap_or_else(|| panic!("{case}: no row at θ0 = {theta}"));
+    let uf = f(&r["flutter"]["flutter_speed_m_s"]);
+    assert!(
+        (f(&row["flutter_speed_m_s"]) - uf).abs() <= f(&row["interpolation_m_s"]) + 2e-4,
+        "{case}: map {row}, flutter {uf}"
+    );
+    let linear = r["applies"]["lco"] == false;
+    assert_eq!(
+        findings
+            .iter()
+            .any(|f| f.starts_with("The system is linear")),
+        linear,
+        "{case}: {findings:?}"
+    );
+    if findings
+        .iter()
+        .any(|f| f.starts_with("The flutter boundary closes"))
+    {
+        let end = format!("environment.root_angle_deg={}", f(&ra["range_deg"][1]));
+        let v = json(&["--case", case, "--set", &end, "flutter", "--json"]);
+        assert!(v["flutter_speed_m_s"].is_null(), "{case} at {end}: {v}");
+    }
+}
+
 /// `reproduce --quick` on every case: a report titled with the case; the paper's comparison
 /// only for the paper's wing, the case's reference numbers otherwise, with our flutter speed.
 #[test]
@@ -387,6 +438,7 @@ fn reproduce_writes_a_report_for_every_case() {
         )
         .unwrap();
         let rows = comparison.as_array().unwrap();
+        root_angle_section_says_why(case, dir.path(), &html);
         let (present, tol) = reference_flutter(case);
         if case.starts_with("tang-dowell") {
             assert!(html.contains("Comparison with the paper"), "{case}");

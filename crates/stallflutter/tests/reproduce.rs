@@ -46,6 +46,43 @@ fn quick_reproduction_writes_a_complete_report() {
         .unwrap()
         .1;
     assert_eq!(structural.lco_up_to_m_s, None);
+    // The root-angle map against independent one-parameter analyses, each to within the
+    // map's own interpolation error estimate: at the case's root angle, the flutter sweep of
+    // the reproduction (bisection to 1e-4 m/s); at the check angles, the classical HB
+    // branches traced there (flutter and fold).
+    let ra = &r.root_angle;
+    let theta = Case::tang_dowell().environment.root_angle_deg;
+    let row = ra
+        .rows
+        .iter()
+        .find(|p| p.root_angle_deg == theta)
+        .expect("a row at the case's root angle");
+    let (map_uf, uf) = (
+        row.flutter_speed_m_s.unwrap(),
+        r.flutter.flutter_speed_m_s.unwrap(),
+    );
+    assert!(
+        (map_uf - uf).abs() <= row.interpolation_m_s + 1e-4,
+        "θ0 = {theta}: map {map_uf} (± {}), sweep {uf}",
+        row.interpolation_m_s
+    );
+    assert_eq!(ra.checks.len(), 2);
+    for c in &ra.checks {
+        let d = c.flutter_difference_m_s().expect("flutter in both");
+        let e = c.map_flutter_interpolation_m_s.unwrap();
+        assert!(
+            d.abs() <= e + 1e-4,
+            "θ0 = {}: {d} against {e}",
+            c.tracing.root_angle_deg
+        );
+        if let (Some(d), Some(e)) = (c.fold_difference_m_s(), c.map_fold_interpolation_m_s) {
+            assert!(
+                d.abs() <= e + 1e-6,
+                "θ0 = {}: fold {d}",
+                c.tracing.root_angle_deg
+            );
+        }
+    }
     let dir = tempfile::tempdir().unwrap();
     let table = report::write(dir.path(), &r, report::DEVIATIONS_HTML).unwrap();
     // Every number the paper states (reference file) has a row: static zero crossing, flutter,
@@ -121,4 +158,7 @@ fn quick_reproduction_writes_a_complete_report() {
         );
     }
     assert!(html.contains("literal stall model"));
+    assert!(html.contains("Root-angle map") && html.contains("The flutter boundary closes"));
+    let csv = std::fs::read_to_string(dir.path().join("root_angle_map.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + ra.rows.len());
 }

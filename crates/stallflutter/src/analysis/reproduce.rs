@@ -63,7 +63,7 @@ use speeds::grid;
 /// curve may stop early, and says so).
 const QUICK_MAP_DS: f64 = 0.05;
 const QUICK_MAP_DS_MAX: f64 = 0.15;
-const QUICK_MAP_POINTS: usize = 120;
+const QUICK_MAP_POINTS: usize = 40;
 
 fn sweep_settings(
     speeds: Vec<f64>,

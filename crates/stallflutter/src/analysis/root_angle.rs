@@ -5,11 +5,12 @@
 //! boundary closes, where the criticality changes, where rest and LCO coexist) and a check
 //! against one-parameter classical HB tracings at a few angles.
 //!
-//! The map's curves are polylines of adaptive points (finer where they bend); the table's
-//! values between two points are interpolated linearly, and each value carries an estimate
-//! of that interpolation's error: the difference to the interpolation along the quadratic
-//! through the segment and its neighbour (parametrised by scaled chord length, so that a curve
-//! that turns back in θ0 is interpolated along itself).
+//! The map's curves are polylines of adaptive points (finer where they bend); a value between
+//! two points is interpolated along the quadratics through the segment and each of its
+//! neighbours (parametrised by scaled chord length, so that a curve that turns back in θ0 is
+//! interpolated along itself; the mean of the two), and carries an estimate of that
+//! interpolation's error: the difference of the two quadratics (with one neighbour only, the
+//! difference to the straight segment).
 
 use serde::{Deserialize, Serialize};
 
@@ -19,6 +20,9 @@ use crate::control::Control;
 
 /// The case key of the study.
 pub const KEY: &str = "environment.root_angle_deg";
+
+/// The criticality of a Hopf point of a linear system (no LCO is born there).
+pub const LINEAR: &str = "linear";
 
 /// Resolution of the root-angle study ([`crate::analysis::reproduce::ReproduceSettings`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -141,8 +145,9 @@ pub struct RootAngleMap {
 }
 
 /// The map of `case` in (θ0, U) over `speeds`: the Hopf and divergence curves, and the fold
-/// curve of the classical LCO branch when `lco` (a nonlinearity is on; else its stop says why
-/// there is none).
+/// curve of the classical LCO branch when `lco` (a nonlinearity is on). Without a
+/// nonlinearity the fold curve's stop says why there is none, and the Hopf points have no
+/// criticality ([`LINEAR`]): l₁ of a linear system is zero, its computed sign round-off.
 pub fn run_map(
     case: &Case,
     speeds: (f64, f64),
@@ -156,12 +161,17 @@ pub fn run_map(
     } else {
         let mut r = map::flutter_map(case, &s)?;
         r.fold_stop = Some(crate::analysis::reproduce::LINEAR_SYSTEM.to_string());
+        for p in &mut r.hopf_curve {
+            p.criticality = LINEAR.to_string();
+        }
+        r.special_points
+            .retain(|s| s.kind != "generalized-hopf" && s.kind != "l1-sign-jump");
         Ok(r)
     }
 }
 
-/// A crossing of a polyline with a vertical line: the value (linear interpolation), its
-/// error estimate, and the index of the segment's first point.
+/// A crossing of a polyline with a vertical line: the value (quadratic interpolation, module
+/// docs), its error estimate, and the index of the segment's first point.
 #[derive(Debug, Clone, Copy)]
 struct Crossing {
     value: f64,
@@ -201,10 +211,19 @@ fn crossings(pts: &[(f64, f64)], at: f64, scale: (f64, f64)) -> Vec<Crossing> {
             continue;
         }
         let t = (at - x0) / (x1 - x0);
-        let value = y0 + t * (y1 - y0);
-        // The estimate: the quadratic in chord length through the segment and a neighbour,
-        // solved for x(σ) = at on the segment; the larger difference of the two neighbours.
-        let mut error: f64 = 0.0;
+        let linear = y0 + t * (y1 - y0);
+        // On one of the curve's own points: its value, exact.
+        if t == 0.0 || t == 1.0 {
+            out.push(Crossing {
+                value: linear,
+                error: 0.0,
+                segment: i,
+            });
+            continue;
+        }
+        // The quadratic in chord length through the segment and a neighbour, solved for
+        // x(σ) = at on the segment, for each neighbour there is.
+        let mut quadratic = Vec::with_capacity(2);
         for j in [i.checked_sub(1), (i + 2 < n).then_some(i + 2)]
             .into_iter()
             .flatten()
@@ -233,8 +252,14 @@ fn crossings(pts: &[(f64, f64)], at: f64, scale: (f64, f64)) -> Vec<Crossing> {
                     b = m;
                 }
             }
-            error = error.max((lagrange(ss, ys, 0.5 * (a + b)) - value).abs());
+            quadratic.push(lagrange(ss, ys, 0.5 * (a + b)));
         }
+        let (value, error) = match quadratic[..] {
+            [q1, q2] => (0.5 * (q1 + q2), (q1 - q2).abs()),
+            [q] => (q, (q - linear).abs()),
+            // A lone segment: no curvature to go by; half its rise bounds the error.
+            _ => (linear, 0.5 * (y1 - y0).abs()),
+        };
         out.push(Crossing {
             value,
             error,
@@ -558,23 +583,32 @@ fn findings(
             (a.min(u), b.max(u))
         });
     if reach < k1 - 1e-9 * (k1 - k0) {
+        // The turning point at the far end of the curve on the sheet from rest (the point
+        // itself is refined between two of the curve's points, so within a step of one).
+        let far = hopf
+            .iter()
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .map_or((reach, f64::NAN), |p| (p.0, p.1));
+        let gap = |s: &crate::analysis::map::MapSpecialPoint| {
+            ((s.param - far.0) / (k1 - k0)).hypot((s.speed_m_s - far.1) / (u1 - u0))
+        };
         let tp = sp("turning-point-param")
-            .filter(|s| s.param <= reach + 1e-9 * (k1 - k0))
-            .max_by(|a, b| a.param.total_cmp(&b.param));
-        let (theta, u) = tp.map_or_else(
-            || {
-                hopf.iter()
-                    .max_by(|a, b| a.0.total_cmp(&b.0))
-                    .map_or((reach, f64::NAN), |p| (p.0, p.1))
-            },
-            |s| (s.param, s.speed_m_s),
-        );
-        out.push(format!(
-            "The flutter boundary closes at θ0 = {theta:.3}° (U = {u:.3} m/s), where the Hopf \
-             curve turns back in θ0: from there to {k1}° the mode does not cross the imaginary \
-             axis anywhere in {u0}–{u1} m/s, which is why the flutter sweep finds no flutter \
-             point there."
-        ));
+            .filter(|s| gap(s) <= 2.0 * settings.ds_max)
+            .min_by(|a, b| gap(a).total_cmp(&gap(b)));
+        out.push(match tp {
+            Some(s) => format!(
+                "The flutter boundary closes at θ0 = {:.3}° (U = {:.3} m/s), where the Hopf \
+                 curve turns back in θ0: from there to {k1}° the mode does not cross the \
+                 imaginary axis anywhere in {u0}–{u1} m/s, which is why the flutter sweep \
+                 finds no flutter point there.",
+                s.param, s.speed_m_s
+            ),
+            None => format!(
+                "The Hopf curve reaches θ0 = {:.3}° (U = {:.3} m/s) and ends there ({}): the \
+                 map says nothing about larger root angles.",
+                far.0, far.1, r.stop
+            ),
+        });
     } else if varies.1 - varies.0 <= 1e-6 * varies.1.abs() {
         out.push(format!(
             "The flutter speed does not depend on the root angle: it changes by {:.1e} m/s \
@@ -627,7 +661,13 @@ fn findings(
         .iter()
         .filter_map(|r| r.criticality.as_deref())
         .collect();
-    if !crit.is_empty() && crit.iter().all(|c| *c == crit[0]) {
+    if crit.contains(&LINEAR) {
+        out.push(
+            "The system is linear: its Hopf points have no criticality (l₁ = 0) and no LCO is \
+             born there."
+                .to_string(),
+        );
+    } else if !crit.is_empty() && crit.iter().all(|c| *c == crit[0]) {
         out.push(format!(
             "The flutter speed is {} at every root angle of the table where there is flutter.",
             crit[0]
@@ -675,37 +715,64 @@ fn findings(
         bands.iter().min_by(|a, b| a.1.total_cmp(&b.1)),
         bands.iter().max_by(|a, b| a.1.total_cmp(&b.1)),
     ) {
-        out.push(format!(
-            "Rest and LCO coexist between the fold and the subcritical flutter speed: the band \
-             is {:.3} m/s wide at θ0 = {:.3}° and {:.3} m/s at θ0 = {:.3}° (table).",
-            wide.1, wide.0, narrow.1, narrow.0
-        ));
+        out.push(if wide.0 == narrow.0 {
+            format!(
+                "Rest and LCO coexist between the fold and the subcritical flutter speed: the \
+                 band is {:.3} m/s wide at θ0 = {:.3}° (table).",
+                wide.1, wide.0
+            )
+        } else {
+            format!(
+                "Rest and LCO coexist between the fold and the subcritical flutter speed: the \
+                 band is {:.3} m/s wide at θ0 = {:.3}° and {:.3} m/s at θ0 = {:.3}° (table).",
+                wide.1, wide.0, narrow.1, narrow.0
+            )
+        });
     }
-    let compared: Vec<&RootAngleCheck> = checks
+    let angles: Vec<String> = checks
         .iter()
-        .filter(|c| c.flutter_difference_m_s().is_some() || c.fold_difference_m_s().is_some())
+        .map(|c| format!("{}", c.tracing.root_angle_deg))
         .collect();
-    if !compared.is_empty() {
-        let max = |f: &dyn Fn(&RootAngleCheck) -> Option<f64>| {
-            compared
-                .iter()
-                .filter_map(|c| f(c))
-                .map(f64::abs)
-                .fold(0.0, f64::max)
-        };
-        let angles: Vec<String> = compared
+    let worst = |d: &dyn Fn(&RootAngleCheck) -> Option<f64>,
+                 e: &dyn Fn(&RootAngleCheck) -> Option<f64>| {
+        let pairs: Vec<(f64, f64)> = checks
             .iter()
-            .map(|c| format!("{}", c.tracing.root_angle_deg))
+            .filter_map(|c| Some((d(c)?.abs(), e(c)?)))
             .collect();
+        (!pairs.is_empty()).then(|| {
+            pairs
+                .iter()
+                .fold((0.0_f64, 0.0_f64), |(a, b), p| (a.max(p.0), b.max(p.1)))
+        })
+    };
+    let parts: Vec<String> = [
+        (
+            "flutter",
+            worst(&|c| c.flutter_difference_m_s(), &|c| {
+                c.map_flutter_interpolation_m_s
+            }),
+        ),
+        (
+            "fold",
+            worst(&|c| c.fold_difference_m_s(), &|c| {
+                c.map_fold_interpolation_m_s
+            }),
+        ),
+    ]
+    .iter()
+    .map(|(what, w)| match w {
+        Some((d, e)) => format!(
+            "{what}: |map − tracing| up to {d:.1e} m/s against interpolation error estimates \
+             up to {e:.1e} m/s"
+        ),
+        None => format!("{what}: no angle where both have one"),
+    })
+    .collect();
+    if !checks.is_empty() {
         out.push(format!(
-            "Check against the one-parameter classical HB branch at θ0 = {}°: |map − tracing| \
-             up to {:.1e} m/s (flutter) and {:.1e} m/s (fold), against interpolation error \
-             estimates up to {:.1e} and {:.1e} m/s.",
+            "Check against the one-parameter classical HB branch at θ0 = {}°: {}.",
             angles.join(", "),
-            max(&|c| c.flutter_difference_m_s()),
-            max(&|c| c.fold_difference_m_s()),
-            max(&|c| c.map_flutter_interpolation_m_s),
-            max(&|c| c.map_fold_interpolation_m_s),
+            parts.join("; ")
         ));
     }
     out
@@ -768,12 +835,12 @@ mod tests {
         }
     }
 
-    /// On y = x² sampled every h the linear value at a segment's middle errs by h²/4; the
-    /// estimate converges to that error (its own error is of higher order: the ratio's
-    /// distance from 1 at least halves with h).
+    /// On y = x² sampled every h, at a segment's middle: the straight segment errs by h²/4,
+    /// the interpolation by far less (at least third order: the error falls by 6 or more when
+    /// h halves), and the estimate is not below the actual error.
     #[test]
-    fn crossing_estimate_converges_to_the_linear_error() {
-        let rel = |h: f64| {
+    fn crossing_on_a_parabola_converges_and_is_bounded_by_its_estimate() {
+        let run = |h: f64| {
             let pts: Vec<(f64, f64)> = (0..=40)
                 .map(|i| {
                     let x = 1.0 + h * (i as f64 - 20.0);
@@ -783,12 +850,13 @@ mod tests {
             let at = 1.0 + 0.5 * h;
             let c = crossings(&pts, at, (1.0, 1.0));
             assert_eq!(c.len(), 1);
-            let exact_error = h * h / 4.0;
-            assert!((c[0].value - at * at - exact_error).abs() < 1e-12);
-            (c[0].error / exact_error - 1.0).abs()
+            let actual = (c[0].value - at * at).abs();
+            assert!(actual < h * h / 4.0 / 10.0, "h = {h}: {actual}");
+            assert!(actual <= c[0].error, "h = {h}: {actual} > {}", c[0].error);
+            actual
         };
-        let (a, b) = (rel(0.1), rel(0.05));
-        assert!(a < 0.5 && b <= 0.5 * a, "{a} {b}");
+        let (a, b) = (run(0.1), run(0.05));
+        assert!(b <= a / 6.0, "{a} {b}");
     }
 
     /// A curve that turns back in x (a closed tongue) is crossed twice; a point exactly on the
@@ -796,11 +864,16 @@ mod tests {
     #[test]
     fn a_turning_curve_is_crossed_twice() {
         let pts = [(0.0, 0.0), (1.0, 1.0), (2.0, 2.0), (1.0, 3.0), (0.0, 4.0)];
-        let c = crossings(&pts, 1.0, (1.0, 1.0));
-        let v: Vec<f64> = c.iter().map(|c| c.value).collect();
-        assert_eq!(v, [1.0, 3.0]);
-        let c = crossings(&pts, 0.0, (1.0, 1.0));
-        let v: Vec<f64> = c.iter().map(|c| c.value).collect();
-        assert_eq!(v, [0.0, 4.0]);
+        for (at, want) in [(1.0, [1.0, 3.0]), (0.0, [0.0, 4.0]), (0.5, [0.5, 3.5])] {
+            let c = crossings(&pts, at, (1.0, 1.0));
+            assert_eq!(c.len(), 2, "x = {at}");
+            for (c, w) in c.iter().zip(want) {
+                assert!(
+                    (c.value - w).abs() < 1e-12,
+                    "x = {at}: {} against {w}",
+                    c.value
+                );
+            }
+        }
     }
 }
