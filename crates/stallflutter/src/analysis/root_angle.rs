@@ -393,7 +393,8 @@ pub fn coexistence_regions(ra: &RootAngleMap) -> Vec<Vec<(f64, f64)>> {
     thetas.sort_by(f64::total_cmp);
     thetas.dedup();
     let mut regions = Vec::new();
-    let (mut low, mut high): (Vec<(f64, f64)>, Vec<(f64, f64)>) = (Vec::new(), Vec::new());
+    let mut low: Vec<(f64, f64)> = Vec::new();
+    let mut high: Vec<(f64, f64)> = Vec::new();
     let mut close = |low: &mut Vec<(f64, f64)>, high: &mut Vec<(f64, f64)>| {
         if low.len() >= 2 {
             let mut poly = std::mem::take(low);
