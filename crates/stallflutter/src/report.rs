@@ -323,7 +323,7 @@ fn root_angle_figure(ra: &RootAngleMap) -> Option<Figure> {
     let special: Vec<(f64, f64)> = m
         .special_points
         .iter()
-        .filter(|s| shown_special(&s.kind))
+        .filter(|s| shown_special(s.kind.as_str()))
         .map(|s| (s.param, s.speed_m_s))
         .collect();
     if !special.is_empty() {
@@ -425,11 +425,15 @@ fn root_angle_html(ra: &RootAngleMap) -> String {
             html,
             "<p>Special points:</p><table><tr><th>kind</th><th>θ0 (°)</th><th>U (m/s)</th></tr>"
         );
-        for sp in m.special_points.iter().filter(|s| shown_special(&s.kind)) {
+        for sp in m
+            .special_points
+            .iter()
+            .filter(|s| shown_special(s.kind.as_str()))
+        {
             let _ = write!(
                 html,
                 "<tr><td>{}</td><td>{:.4}</td><td>{:.3}</td></tr>",
-                esc(&sp.kind),
+                esc(sp.kind.as_str()),
                 sp.param,
                 sp.speed_m_s
             );
@@ -437,13 +441,16 @@ fn root_angle_html(ra: &RootAngleMap) -> String {
         let restarts = m
             .special_points
             .iter()
-            .filter(|s| !shown_special(&s.kind))
+            .filter(|s| !shown_special(s.kind.as_str()))
             .count();
         let _ = write!(
             html,
             "</table><p>Flutter curve: {}. Fold curve: {}{}.</p>",
             esc(&m.stop),
-            esc(m.fold_stop.as_deref().unwrap_or("none")),
+            esc(&m
+                .fold_stop
+                .as_ref()
+                .map_or_else(|| "none".to_string(), |f| f.to_string())),
             if restarts > 0 {
                 format!(
                     " ({restarts} restarts past non-smooth points of the stall's describing \

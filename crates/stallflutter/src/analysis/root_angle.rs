@@ -160,7 +160,9 @@ pub fn run_map(
         map::map(case, &s)
     } else {
         let mut r = map::flutter_map(case, &s)?;
-        r.fold_stop = Some(crate::analysis::reproduce::LINEAR_SYSTEM.to_string());
+        r.fold_stop = Some(map::FoldStop::Failed(
+            crate::analysis::reproduce::LINEAR_SYSTEM.to_string(),
+        ));
         for p in &mut r.hopf_curve {
             p.criticality = LINEAR.to_string();
         }
@@ -677,7 +679,9 @@ fn findings(
     if r.fold_curve.is_empty() {
         out.push(format!(
             "No fold curve of the LCO branch: {}.",
-            r.fold_stop.as_deref().unwrap_or("not computed")
+            r.fold_stop
+                .as_ref()
+                .map_or_else(|| "not computed".to_string(), |f| f.to_string())
         ));
     } else {
         let (lo, hi) = r
@@ -689,7 +693,9 @@ fn findings(
         out.push(format!(
             "Fold curve of the classical LCO branch over θ0 = {lo:.3}–{hi:.3}° ({} points); {}.",
             r.fold_curve.len(),
-            r.fold_stop.as_deref().unwrap_or("")
+            r.fold_stop
+                .as_ref()
+                .map_or_else(String::new, |f| f.to_string())
         ));
         let cusps: Vec<String> = sp("cusp")
             .map(|s| format!("θ0 = {:.3}°, U = {:.3} m/s", s.param, s.speed_m_s))
