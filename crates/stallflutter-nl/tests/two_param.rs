@@ -432,11 +432,9 @@ fn static_fold_curve_is_the_cusp_catastrophe_boundary() {
     assert!((last.p1 + 2.0).abs() < 1e-14 && (last.p2 - 3.0).abs() < 1e-10);
 }
 
-/// Bautin normal form, HB with one harmonic (exact: the cycles are circles). The branch in
-/// p₁ = β₁ at β₂ = 1 folds at β₁ = β₂²/(4s), r² = −β₂/(2s); the fold curve continued in
-/// (β₁, β₂) must follow these closed forms and leave through the β₂ = 0.3 edge.
-#[test]
-fn bautin_fold_of_cycles_follows_closed_form() {
+/// The Bautin normal form's one-parameter cycle branch in p₁ = β₁ at β₂ = 1 (HB with one
+/// harmonic), continued from its Hopf point at β₁ = 0 with tight corrector tolerances.
+fn bautin_branch_in_beta1() -> (AutonomousHb<Bautin>, stallflutter_nl::Branch) {
     let sys = Bautin {
         omega: OMEGA,
         s: S,
@@ -468,6 +466,15 @@ fn bautin_fold_of_cycles_follows_closed_form() {
         |_| ControlFlow::Continue(()),
     )
     .unwrap();
+    (hb, branch)
+}
+
+/// Bautin normal form, HB with one harmonic (exact: the cycles are circles). The branch in
+/// p₁ = β₁ at β₂ = 1 folds at β₁ = β₂²/(4s), r² = −β₂/(2s); the fold curve continued in
+/// (β₁, β₂) must follow these closed forms and leave through the β₂ = 0.3 edge.
+#[test]
+fn bautin_fold_of_cycles_follows_closed_form() {
+    let (mut hb, branch) = bautin_branch_in_beta1();
     let fold = &branch.folds[0];
     assert!(
         (fold.p + 0.25).abs() < 1e-8,
@@ -520,37 +527,7 @@ fn bautin_fold_of_cycles_follows_closed_form() {
 /// (no cusp on this curve).
 #[test]
 fn bautin_fold_at_fixed_beta1_follows_closed_form() {
-    let sys = Bautin {
-        omega: OMEGA,
-        s: S,
-        other: 1.0,
-        p_is_beta2: false,
-        circle: false,
-        beta2: 0.0,
-    };
-    let mut hb = AutonomousHb::new(sys, HbSettings::default()).unwrap();
-    let (lambda, phi) = critical_eigenpair(hb.system_mut(), &[0.0, 0.0], 0.0).unwrap();
-    let hopf = HopfPoint {
-        y: vec![0.0, 0.0],
-        p: 0.0,
-        omega: lambda.im,
-        phi,
-    };
-    let start = hopf_start(&mut hb, &hopf, 1e-3).unwrap();
-    let branch = continue_branch(
-        &mut hb,
-        start,
-        &ContinuationSettings {
-            ds: 0.01,
-            ds_max: 0.05,
-            p_min: -1.0,
-            p_max: 0.5,
-            corrector: tight(),
-            ..Default::default()
-        },
-        |_| ControlFlow::Continue(()),
-    )
-    .unwrap();
+    let (mut hb, branch) = bautin_branch_in_beta1();
     let fold = &branch.folds[0];
     let l = hb.layout();
     let rho = |x: &[f64]| {
