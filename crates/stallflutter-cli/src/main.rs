@@ -512,6 +512,8 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
             if stall_dynamics_candidates {
                 settings = settings.with_stall_dynamics_candidates();
             }
+            // A candidate key the case does not have is refused before --out is claimed.
+            settings.check_case(&case)?;
             let claimed = claim(Some(&out))?;
             let r =
                 calibrate::calibrate_recorded(&Wing::new(&case)?, &settings, Some(&out), resume)?;
@@ -947,6 +949,10 @@ fn exit_code(e: &anyhow::Error) -> u8 {
     let case_error = |c: &(dyn std::error::Error + 'static)| {
         c.is::<CaseError>()
             || matches!(c.downcast_ref::<ModelError>(), Some(ModelError::Case(_)))
+            || matches!(
+                c.downcast_ref::<calibrate::CalibrationError>(),
+                Some(calibrate::CalibrationError::Case(_))
+            )
             || matches!(
                 c.downcast_ref::<stallflutter::api::RunError>(),
                 Some(

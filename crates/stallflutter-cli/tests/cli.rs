@@ -445,6 +445,30 @@ fn map_with_a_bad_key_is_a_case_error_naming_the_key_once() {
     }
 }
 
+/// Reported defect: `--case goland calibrate --mechanism` evaluated every candidate, each
+/// failing on the held `tip_body.pitch_inertia` (goland has no tip body), then exited 1 and
+/// left an `INCOMPLETE` directory. A candidate key the case does not have is a case error
+/// (exit 2) naming the key, before the output directory is claimed; on `hale` as well.
+#[test]
+fn calibration_keys_the_case_does_not_have_are_refused_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    for (case, args) in [
+        ("goland", vec!["--mechanism"]),
+        ("goland", vec![]),
+        ("hale", vec!["--quick"]),
+    ] {
+        let out_dir = dir.path().join(format!("cal-{case}-{}", args.len()));
+        let mut a = vec!["--case", case, "calibrate"];
+        a.extend(args.iter().copied());
+        a.extend(["--out", out_dir.to_str().unwrap()]);
+        let (code, _, err) = run(&a);
+        assert_eq!(code, Some(2), "{case} {args:?}: {err}");
+        assert!(err.contains("tip_body"), "{case}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!out_dir.exists(), "{case}: {} was made", out_dir.display());
+    }
+}
+
 /// `stallflutter study`: a row of results.csv holds what `flutter --json` gives with that
 /// point's values as `--set`; a second run computes nothing.
 #[test]

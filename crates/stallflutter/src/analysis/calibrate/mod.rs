@@ -496,6 +496,30 @@ impl CalibrationSettings {
         self
     }
 
+    /// Checks that every candidate key applies to `case` before anything is evaluated: each
+    /// choice's options and each parameter's bounds and start, set as the candidates set them.
+    /// A key the case does not have (e.g. `tip_body.*` on a wing without a tip body) or a value
+    /// it refuses is a [`CalibrationError::Case`] naming the key, instead of a run in which
+    /// every candidate fails.
+    pub fn check_case(&self, case: &Case) -> Result<(), CalibrationError> {
+        self.check()?;
+        let mut sets: Vec<Settings> = Vec::new();
+        for c in &self.choices {
+            sets.extend(c.options.iter().map(|o| vec![(c.key.clone(), o.clone())]));
+        }
+        for p in &self.parameters {
+            sets.extend(
+                [p.lower, p.upper, p.start]
+                    .iter()
+                    .map(|v| vec![(p.key.clone(), p.value_text(*v))]),
+            );
+        }
+        for s in &sets {
+            apply(case, s)?;
+        }
+        Ok(())
+    }
+
     fn check(&self) -> Result<(), CalibrationError> {
         let bad = |m: String| Err(CalibrationError::Settings(m));
         for p in &self.parameters {
@@ -852,7 +876,7 @@ pub fn calibrate_recorded(
     resume: bool,
 ) -> Result<CalibrationResult, CalibrationError> {
     let clock = std::time::Instant::now();
-    settings.check()?;
+    settings.check_case(wing.case())?;
     let base = wing.case();
     let params = &settings.parameters;
     let targets = &settings.targets;
