@@ -445,15 +445,15 @@ fn fold_curve_meets_the_folds_of_the_hb_branches_reference_case() {
 }
 
 /// Issue 14, item 3 (AFT): the fold curve of the AFT balance (3 harmonics, the full model)
-/// in (θ₀, U), continued from the AFT branch's fold at θ₀ = 0, has a point on the fold that
-/// the one-parameter AFT branch finds independently at θ₀ = 0.5 and 1°, to 1e-6 m/s.
+/// in (θ₀, U), continued from the AFT branch's fold at θ₀ = 0, has a point on the fold of
+/// the one-parameter AFT branch at θ₀ = 0.5 and 1°, to 1e-6 m/s.
 ///
-/// Open: on `tang-dowell` the AFT fold system does not converge at the branch's own fold at
-/// θ₀ = 0 (the line search stalls at ‖r‖∞ ≈ 3e-5, with either difference step): the AFT
-/// Jacobian jumps where a time sample crosses the stall breakpoint, so R_x φ = 0 may have no
-/// exact solution at a corner fold. The map reports it in `fold_stop`.
+/// Before, the map solved the AFT fold system (R = 0, R_x φ = 0, |φ| = 1), which on
+/// `tang-dowell` did not converge at the branch's own fold at θ₀ = 0 (line search stalled at
+/// ‖r‖∞ ≈ 3e-5); this test failed there. The map now locates each fold by the branch's fold
+/// test (dU/ds = 0), so at the stations the comparison checks that the curve lands on them
+/// and follows the first genuine fold, not an independent solver.
 #[test]
-#[ignore = "open: the AFT fold system stalls at residual 3e-5 on tang-dowell (see the doc comment)"]
 fn aft_fold_curve_meets_the_folds_of_the_aft_branches() {
     let case = Case::tang_dowell();
     let speeds = (1.0, 45.0);

@@ -40,7 +40,7 @@ use crate::case::{Case, CaseError};
 use crate::model::{Model, Wing};
 use crate::nl::continuation::Problem;
 use crate::nl::{
-    fold_at, fold_curve, hopf_curve_near, hopf_curve_switch, static_fold_curve, AutonomousHb,
+    fold_at, fold_curve, hopf_curve_near, hopf_curve_switch, static_fold_curve,
     ContinuationSettings, CurveSettings, CurveStart, CurveStop, DoubleHopfPoint, Edge, FoldStart,
     HbSystem, HopfCurve, HopfCurvePoint, NewtonSettings, Parameter, SecondParameter, SpecialPoint,
     StartDirection, Window,
@@ -359,10 +359,9 @@ const FOLD_AMPLITUDE_FLOOR: f64 = 1e-2;
 const FOLD_AMPLITUDE_NEAR_HOPF: f64 = 0.2;
 /// Pseudo-arclength points allowed to pass a turning point of the fold curve in the key.
 const TURN_POINTS: usize = 60;
-/// The AFT fold system's difference step, in steps of the classical one (see [`fold_map`]).
-const AFT_DERIVATIVE_STEP_FACTOR: f64 = 100.0;
-/// Newton iterations of a correction onto the AFT fold curve at fixed key value.
-const AFT_CORRECTOR_ITERATIONS: usize = 30;
+/// Largest change of the AFT fold speed in one step in the key, as a fraction of the speed
+/// window (a larger change is redone with half the step: it may be another fold).
+const AFT_FOLD_SPEED_STEP: f64 = 1e-2;
 /// Newton iterations of a correction onto the fold curve at fixed key value.
 const FOLD_CORRECTOR_ITERATIONS: usize = 10;
 
@@ -1401,32 +1400,50 @@ fn fold_curve_result<P: FoldFamily>(
     }
 }
 
-/// [`fold_map`] of the AFT balance: started from the first genuine fold of the one-parameter
-/// AFT branch at the low end of the key's range, the family the Hopf curve's (the wing's
-/// vector field in the key and U) under the branch's harmonic balance.
+/// [`fold_map`] of the AFT balance: the first genuine fold of the one-parameter AFT branch
+/// (spec §6.3b, its fold located as the zero of dU/ds on the branch, [`aft_branch_full`]) at
+/// each key value of a natural continuation in the key.
+///
+/// The AFT fold system (R = 0, R_x φ = 0, |φ| = 1) is not used: the AFT Jacobian jumps where
+/// a time sample crosses a stall breakpoint, so R_x φ = 0 may have no exact solution at a
+/// fold on a corner of the branch (on `tang-dowell` its Newton line search stalled at
+/// ‖r‖∞ ≈ 3e-5 at θ₀ = 0). The branch's own fold test needs only R and its tangent. The step
+/// in the key starts at `ds` and grows to `ds_max` (fractions of the range) while the fold
+/// speed moves by at most [`AFT_FOLD_SPEED_STEP`] of the window per step, and is halved
+/// (down to [`FOLD_MIN_STEP`]) where it moves more; the stations are landed on exactly.
 fn aft_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
-    let (k0, _) = settings.range;
+    let (k0, k1) = settings.range;
     let (u0, u1) = settings.speeds;
-    let start_case = key_value(case, &settings.key, k0)?;
-    let wing = Arc::new(Wing::new(&start_case).map_err(flutter::FlutterError::from)?);
+    let span = k1 - k0;
     let aft_settings = AftSettings {
         harmonics: settings.harmonics,
         speed_range: settings.speeds,
         floquet_labels: false,
         ..AftSettings::default()
     };
-    let br = aft_branch_full(&wing, &aft_settings)?;
-    // The restart past a corner: the one-parameter AFT branch's first genuine fold.
-    let mut restart = |at: f64| {
-        let c = key_value(case, &settings.key, at).ok()?;
-        let w = Arc::new(Wing::new(&c).ok()?);
-        let b = aft_branch_full(&w, &aft_settings).ok()?;
-        Some((
-            b.fold_orbits.first()?.clone(),
-            b.lco.folds.first()?.speed_m_s,
-        ))
+    // The first genuine fold of the AFT branch at key value `at`, or why there is none.
+    let fold_at_key = |at: f64| -> Result<lco::FoldPoint, String> {
+        let c = key_value(case, &settings.key, at).map_err(|e| e.to_string())?;
+        let w = Arc::new(Wing::new(&c).map_err(|e| e.to_string())?);
+        let b = aft_branch_full(&w, &aft_settings).map_err(|e| e.to_string())?;
+        b.lco.folds.first().cloned().ok_or_else(|| {
+            format!(
+                "the AFT branch at {} = {at} has no genuine fold in {u0}–{u1} m/s (it ended: {})",
+                settings.key, b.lco.stop
+            )
+        })
     };
-    let (Some(x), Some(fold)) = (br.fold_orbits.first(), br.lco.folds.first()) else {
+    let point = |at: f64, f: &lco::FoldPoint| MapFoldPoint {
+        param: at,
+        speed_m_s: f.speed_m_s,
+        amplitude_mm: f.rms_midspan_mm,
+        frequency_hz: f.frequency_hz,
+    };
+    // The start: errors of the branch itself are the map's errors.
+    let start_case = key_value(case, &settings.key, k0)?;
+    let wing = Arc::new(Wing::new(&start_case).map_err(flutter::FlutterError::from)?);
+    let br = aft_branch_full(&wing, &aft_settings)?;
+    let Some(first) = br.lco.folds.first() else {
         return Ok(MapFoldCurve {
             points: Vec::new(),
             special_points: Vec::new(),
@@ -1438,36 +1455,119 @@ fn aft_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
             },
         });
     };
-    let uf = fold.speed_m_s;
-    let system = WingFamily {
-        base: case.clone(),
-        key: settings.key.clone(),
-        speed: uf,
-        scale: br.state_scale.clone(),
-        omega_ref: br.omega_ref,
-        cache: Vec::new(),
+    let a0 = first.rms_midspan_mm;
+    let mut points = vec![point(k0, first)];
+    let mut special_points = Vec::new();
+    let mut stations: Vec<f64> = settings
+        .fold_stations
+        .iter()
+        .copied()
+        .filter(|s| *s > k0 && *s < k1)
+        .collect();
+    stations.sort_by(f64::total_cmp);
+    let (h_min, h_max) = (FOLD_MIN_STEP * span, settings.ds_max * span);
+    let mut h = (settings.ds * span).clamp(h_min, h_max);
+    let max_jump = AFT_FOLD_SPEED_STEP * (u1 - u0);
+    let mark = |kind: SpecialKind, p: &MapFoldPoint| MapSpecialPoint {
+        kind,
+        param: p.param,
+        speed_m_s: p.speed_m_s,
+        edge: None,
+        direction: None,
     };
-    let mut family =
-        AutonomousHb::new(system, br.hb_settings.clone()).map_err(|e| MapError::Aft(e.into()))?;
-    // The AFT Jacobian jumps where a time sample crosses a stall breakpoint: its differences
-    // along φ are taken over a longer step than the classical balance's, which smooths them,
-    // and the corrector (the branch's own tolerance: rows scaled to O(1)) gets more
-    // iterations, as its convergence is then linear.
-    let mut curve_settings = CurveSettings {
-        state_scale: br.unknown_scale.clone(),
-        derivative_step: AFT_DERIVATIVE_STEP_FACTOR * settings.fold_derivative_step,
-        ..curve_settings(settings)
+    let direction = |a: &MapFoldPoint, b: &MapFoldPoint| {
+        let (dk, du) = (
+            (b.param - a.param) / span,
+            (b.speed_m_s - a.speed_m_s) / (u1 - u0),
+        );
+        let norm = dk.hypot(du);
+        if norm > 0.0 {
+            [dk / norm, du / norm]
+        } else {
+            [0.0, 0.0]
+        }
     };
-    curve_settings.continuation.corrector = NewtonSettings {
-        max_iterations: AFT_CORRECTOR_ITERATIONS,
-        ..aft_settings.continuation.corrector
+    let stop = loop {
+        if points.len() >= settings.max_points {
+            break FoldStop::MaxPoints {
+                max_points: settings.max_points,
+                segments: 1,
+            };
+        }
+        let last = points.last().expect("the curve has its start").clone();
+        let mut target = (last.param + h).min(k1);
+        if let Some(s) = stations.iter().copied().find(|s| *s > last.param) {
+            target = target.min(s);
+        }
+        let next = fold_at_key(target);
+        match next {
+            Ok(f) if (f.speed_m_s - last.speed_m_s).abs() <= max_jump => {
+                let pt = point(target, &f);
+                if points.len() >= 2 {
+                    let before = &points[points.len() - 2];
+                    if (last.speed_m_s - before.speed_m_s) * (pt.speed_m_s - last.speed_m_s) < 0.0 {
+                        special_points.push(mark(SpecialKind::FoldTurningPointSpeed, &last));
+                    }
+                }
+                let moved = (pt.speed_m_s - last.speed_m_s).abs() / max_jump;
+                if moved < 0.5 {
+                    h = (2.0 * h).min(h_max);
+                }
+                let small = pt.amplitude_mm < FOLD_AMPLITUDE_FLOOR * a0;
+                points.push(pt);
+                let end = points.last().expect("just pushed");
+                if target >= k1 {
+                    special_points.push(MapSpecialPoint {
+                        edge: Some("param-max".into()),
+                        direction: Some(direction(&last, end)),
+                        ..mark(SpecialKind::FoldWindowExit, end)
+                    });
+                    break FoldStop::LeftWindow { edge: "param-max" };
+                }
+                if small {
+                    break FoldStop::MeetsHopf {
+                        key: settings.key.clone(),
+                        param: end.param,
+                        speed_m_s: end.speed_m_s,
+                        amplitude_mm: end.amplitude_mm,
+                    };
+                }
+            }
+            _ if h > h_min => h = (0.5 * h).max(h_min),
+            result => {
+                let reason = match result {
+                    Err(e) => e,
+                    Ok(f) => format!(
+                        "the first fold of the AFT branch jumps from {:.6} m/s at {} to {:.6} m/s \
+                         at {target} (another fold, or the fold ends between them)",
+                        last.speed_m_s, last.param, f.speed_m_s
+                    ),
+                };
+                if last.amplitude_mm < FOLD_AMPLITUDE_NEAR_HOPF * a0 {
+                    break FoldStop::MeetsHopf {
+                        key: settings.key.clone(),
+                        param: last.param,
+                        speed_m_s: last.speed_m_s,
+                        amplitude_mm: last.amplitude_mm,
+                    };
+                }
+                break FoldStop::Stuck {
+                    key: settings.key.clone(),
+                    param: last.param,
+                    speed_m_s: Some(last.speed_m_s),
+                    reason,
+                };
+            }
+        }
     };
-    let (pts, special_points, stop) =
-        follow_fold(&mut family, x, uf, &curve_settings, settings, &mut restart)?;
-    Ok(fold_curve_result(&family, &pts, special_points, stop))
+    Ok(MapFoldCurve {
+        points,
+        special_points,
+        stop,
+    })
 }
 
-/// A balance of the wing (classical or AFT) as a problem in p = the key's value with U as
+/// A balance of the wing (the classical one) as a problem in p = the key's value with U as
 /// the second parameter, as [`follow_fold`] traces its fold.
 trait FoldFamily: Problem + SecondParameter {
     /// Frequency (Hz) of the cycle with unknowns `x`.
@@ -1477,12 +1577,6 @@ trait FoldFamily: Problem + SecondParameter {
 impl FoldFamily for ClassicalFamily {
     fn frequency_hz(&self, x: &[f64]) -> f64 {
         self.probe.unpack(x, self.speed).frequency_hz()
-    }
-}
-
-impl FoldFamily for AutonomousHb<WingFamily> {
-    fn frequency_hz(&self, x: &[f64]) -> f64 {
-        x[self.layout().coeff_len()] / (2.0 * std::f64::consts::PI)
     }
 }
 
