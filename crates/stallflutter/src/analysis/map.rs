@@ -12,10 +12,11 @@
 //!
 //! Along the Hopf curve: the criticality from l₁ ([`criticality`]), generalized Hopf points,
 //! the divergence (static fold) curve through the zero-Hopf point. [`fold_map`]: the fold
-//! curve of the LCO branch, classical (spec §6.3a) or AFT (§6.3b), by the fold system of
-//! `cycle_fold` corrected at fixed key value (`fold_at`) in natural continuation across the
-//! non-smooth points of the stall's describing function, with pseudo-arclength only through
-//! its turning points in the key.
+//! curve of the LCO branch: classical (spec §6.3a) by the fold system of `cycle_fold`
+//! corrected at fixed key value (`fold_at`) in natural continuation across the non-smooth
+//! points of the stall's describing function, with pseudo-arclength only through its turning
+//! points in the key; AFT (§6.3b) by the one-parameter AFT branch's own fold test (dU/ds = 0)
+//! at each key value of a natural continuation in the key.
 //!
 //! Several modes: [`flutter_map`] traces the Hopf curve of every mode whose branch of the
 //! flutter sweep crosses Re λ = 0 at either end of the key's range, reports where two curves
@@ -1296,13 +1297,16 @@ fn branch_fold(
         .map(|(_, x, u)| (hb.clone(), hopf.frequency_hz, x.clone(), *u)))
 }
 
-/// The fold curve of the LCO branch in (key, U) (the fold system of `cycle_fold` on the
-/// classical balance of spec §6.3a or the AFT balance of §6.3b, `settings.method`), started
+/// The fold curve of the LCO branch in (key, U) of the balance `settings.method`, started
 /// from the first genuine fold of the one-parameter branch at the low end of the key's
-/// range: monotone pieces in the key (natural continuation corrected by `fold_at`, jumps or
-/// restarts from the one-parameter branch across non-smooth points, pseudo-arclength through
-/// turning points), with cusps, turning points, the non-smooth corners, the window exit and
-/// the typed reason it ended.
+/// range. Classical (spec §6.3a): the fold system of `cycle_fold` in monotone pieces in the
+/// key (natural continuation corrected by `fold_at`, jumps or restarts from the
+/// one-parameter branch across non-smooth points, pseudo-arclength through turning points),
+/// with cusps, turning points, the non-smooth corners, the window exit and the typed reason
+/// it ended. AFT (§6.3b): the first genuine fold of the one-parameter AFT branch at each key
+/// value of a natural continuation in the key (one monotone piece: no cusps or turning
+/// points in the key are detected), with the turning points in U, the window exit and the
+/// typed reason it ended.
 pub fn fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
     check_settings(settings)?;
     match settings.method {
