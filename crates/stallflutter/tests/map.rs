@@ -282,22 +282,7 @@ fn map_in_torsion_damping_from_zero_on_hale() {
 
 /// Re λ of the eigenvalue nearest i·2πf of the linearisation about rest at (θ₀, U).
 fn rest_growth(case: &Case, theta: f64, u: f64, frequency_hz: f64) -> f64 {
-    let c = apply(case, &[(KEY.to_string(), format!("{theta:?}"))]).unwrap();
-    let b = Wing::new(&c).unwrap();
-    let x = statics::equilibrium(&b, u, &FlutterSettings::default().statics).unwrap();
-    let m = Model::new(&b, u).unwrap();
-    let target = faer::c64::new(0.0, 2.0 * std::f64::consts::PI * frequency_hz);
-    flutter::eigen_at(&m, &x)
-        .unwrap()
-        .iter()
-        .min_by(|a, b| {
-            (a.value - target)
-                .norm()
-                .total_cmp(&(b.value - target).norm())
-        })
-        .unwrap()
-        .value
-        .re
+    growth_at(case, KEY, theta, u, frequency_hz)
 }
 
 /// Issue 14, item 2: the criticality the map reports at θ₀ = 1° (from l₁ of the state-space
