@@ -5,7 +5,8 @@
 //! for derivative-free minimisation in a box ([`pattern`]), and two-parameter continuation
 //! ([`two_param`]) of Hopf and static-fold curves of a vector field with the first Lyapunov
 //! coefficient ([`hopf_curve`](mod@hopf_curve)) and of the fold curve of any branch, e.g. an HB branch's fold
-//! of cycles, with cusps ([`cycle_fold`]); the eigenvalues of a large structured matrix nearest
+//! of cycles, with cusps ([`cycle_fold`]), or of a piecewise-smooth branch as the extremum of the
+//! parameter along it ([`extremum_fold`]); the eigenvalues of a large structured matrix nearest
 //! a shift by shift-invert Arnoldi ([`arnoldi`]).
 //! Everything works on dense `faer` matrices.
 //!
@@ -46,6 +47,7 @@
 pub mod arnoldi;
 pub mod continuation;
 pub mod cycle_fold;
+pub mod extremum_fold;
 pub mod floquet;
 pub mod hb;
 pub mod hopf;
@@ -64,6 +66,10 @@ pub use continuation::{
     Problem, Start, StartDirection, StepFailure, StopReason,
 };
 pub use cycle_fold::{fold_at, fold_curve, FoldCurve, FoldPoint, FoldStart};
+pub use extremum_fold::{
+    fold_by_extremum, fold_curve_by_extremum, Extremum, ExtremumCurve, ExtremumCurveSettings,
+    ExtremumCurveStop, ExtremumError, ExtremumFold, ExtremumSettings,
+};
 pub use floquet::{floquet, FloquetError, FloquetResult, FloquetSettings};
 pub use hb::{
     AutonomousHb, ForcedHb, ForcedSystem, HbError, HbLayout, HbSettings, HbSystem,
