@@ -530,12 +530,15 @@ pub fn fold_curve_by_extremum<P: Problem + SecondParameter>(
         if points.len() >= c.max_points {
             break ExtremumCurveStop::MaxPoints;
         }
+        // A target within a millionth of the step of the end or a station lands on it
+        // (no sliver of a step left by rounding).
         let mut target = last.p1 + dir * h;
-        if dir * (target - c.p1_end) > 0.0 {
+        let snap = 1e-6 * h;
+        if dir * (target - c.p1_end) > -snap {
             target = c.p1_end;
         }
-        if let Some(s) = stations.iter().find(|s| dir * (*s - last.p1) > 0.0) {
-            if dir * (target - s) > 0.0 {
+        if let Some(s) = stations.iter().find(|s| dir * (*s - last.p1) > snap) {
+            if dir * (target - s) > -snap {
                 target = *s;
             }
         }

@@ -2,17 +2,22 @@
 //! curve in (root angle, U) lands on the edge θ₀ = θ, its speed and frequency must be those
 //! that the flutter sweep with bisection finds at θ₀ = θ independently.
 
-use stallflutter::analysis::aft::{aft_branch, AftSettings};
+use std::ops::ControlFlow;
+
+use stallflutter::analysis::aft::{self, aft_branch, AftGuess, AftSettings};
 use stallflutter::analysis::calibrate::apply;
 use stallflutter::analysis::flutter::{self, FlutterSettings};
 use stallflutter::analysis::harmonic_balance::{classical_branch, ClassicalSettings};
 use stallflutter::analysis::lco::Method;
 use stallflutter::analysis::map::{
-    flutter_map, fold_map, MapHopfPoint, MapResult, MapSettings, SpecialKind,
+    flutter_map, fold_map, MapFoldCurve, MapFoldPoint, MapHopfPoint, MapResult, MapSettings,
+    SpecialKind,
 };
 use stallflutter::analysis::statics;
+use stallflutter::analysis::time_march::{self, MarchSettings};
 use stallflutter::case::{self, Case};
 use stallflutter::model::{Model, Wing};
+use stallflutter::nl::{continue_branch, Problem, Start, StartDirection};
 
 const KEY: &str = "environment.root_angle_deg";
 
@@ -429,52 +434,174 @@ fn fold_curve_meets_the_folds_of_the_hb_branches_reference_case() {
     check_folds(&Case::tang_dowell_reference(), 7);
 }
 
+/// The AFT fold curve of `tang-dowell` over θ₀ 0–3° (3 harmonics) with stations every
+/// 0.5°, once for the tests below.
+fn aft_fold_curve() -> &'static MapFoldCurve {
+    static CURVE: std::sync::OnceLock<MapFoldCurve> = std::sync::OnceLock::new();
+    CURVE.get_or_init(|| {
+        let mut settings = MapSettings::new(KEY, (0.0, 3.0), (1.0, 45.0));
+        settings.method = Method::Aft;
+        settings.fold_stations = vec![0.5, 1.0, 1.5, 2.0, 2.5];
+        let t = std::time::Instant::now();
+        let f = fold_map(&Case::tang_dowell(), &settings).unwrap();
+        eprintln!(
+            "AFT fold curve: {} points in {:.1} s, stop: {}",
+            f.points.len(),
+            t.elapsed().as_secs_f64(),
+            f.stop
+        );
+        f
+    })
+}
+
+/// The map's AFT fold at the station `theta`.
+fn aft_fold_at(theta: f64) -> &'static MapFoldPoint {
+    aft_fold_curve()
+        .points
+        .iter()
+        .find(|p| p.param == theta)
+        .unwrap_or_else(|| panic!("no point of the AFT fold curve at {theta}°"))
+}
+
+/// The lowest fold (speed, mid-span RMS mm) of a one-parameter AFT branch.
+fn lowest_fold(folds: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
+    folds.min_by(|a, b| a.0.total_cmp(&b.0)).unwrap()
+}
+
+/// Largest arclength step of the one-parameter AFT branches the curve is checked against.
+/// The default (2) steps over a pair of folds at θ₀ = 0.5° and refines a fold 6.6e-4 m/s
+/// above the lowest; at 0.2 the branch resolves them, and 0.05 gives the same lowest fold
+/// to 1e-12 m/s.
+const FINE_DS_MAX: f64 = 0.2;
+
 /// Issue 14, item 3 (AFT): the fold curve of the AFT balance (3 harmonics, the full model)
-/// in (θ₀, U), continued from the AFT branch's fold at θ₀ = 0, has a point on the fold of
-/// the one-parameter AFT branch at θ₀ = 0.5 and 1°, to 1e-6 m/s.
+/// in (θ₀, U). Each of its points is the extremum of U along the AFT branch parametrised by
+/// amplitude (`nl::fold_by_extremum`: amplitude-controlled Newton points, bracketing and
+/// parabolic / golden-section search), continued in θ₀ from the secant predictor; the
+/// one-parameter AFT branch locates its folds independently, by pseudo-arclength in U from
+/// its Hopf point and a sign change of dU/ds refined by the Illinois method. At θ₀ = 0.5, 1
+/// and 1.5° the curve is on the branch's lowest fold to 1e-6 m/s, and it covers the whole
+/// range.
 ///
-/// Before, the map solved the AFT fold system (R = 0, R_x φ = 0, |φ| = 1), which on
-/// `tang-dowell` did not converge at the branch's own fold at θ₀ = 0 (line search stalled at
-/// ‖r‖∞ ≈ 3e-5); this test failed there. The map now locates each fold by the branch's fold
-/// test (dU/ds = 0), so at the stations the comparison checks that the curve lands on them
-/// and follows the first genuine fold, not an independent solver.
+/// Before, the map solved the AFT fold system (R = 0, R_x φ = 0, |φ| = 1), which did not
+/// converge at the branch's own fold at θ₀ = 0 (line search stalled at ‖r‖∞ ≈ 3e-5: the AFT
+/// Jacobian jumps where a time sample crosses the stall breakpoint); then it rebuilt the
+/// branch from the Hopf point at every key value (the same computation as this test's
+/// reference) and stopped at 1.755°.
 #[test]
 fn aft_fold_curve_meets_the_folds_of_the_aft_branches() {
     let case = Case::tang_dowell();
-    let speeds = (1.0, 45.0);
-    let mut settings = MapSettings::new(KEY, (0.0, 1.0), speeds);
-    settings.method = Method::Aft;
-    settings.fold_stations = vec![0.5, 1.0];
-    let t = std::time::Instant::now();
-    let f = fold_map(&case, &settings).unwrap();
-    eprintln!(
-        "AFT fold curve: {} points in {:.1} s, stop: {}",
-        f.points.len(),
-        t.elapsed().as_secs_f64(),
-        f.stop
-    );
-    for theta in [0.5, 1.0] {
+    let f = aft_fold_curve();
+    for theta in [0.5, 1.0, 1.5] {
         let c = apply(&case, &[(KEY.to_string(), format!("{theta:?}"))]).unwrap();
-        let aft = AftSettings {
-            speed_range: speeds,
+        let mut aft = AftSettings {
+            speed_range: (1.0, 45.0),
             floquet_labels: false,
             ..AftSettings::default()
         };
+        aft.continuation.ds_max = FINE_DS_MAX;
         let br = aft_branch(&Wing::new(&c).unwrap(), &aft).unwrap();
-        let u = br.folds[0].speed_m_s;
-        let on: Vec<f64> = f
-            .points
-            .iter()
-            .filter(|p| p.param == theta)
-            .map(|p| p.speed_m_s)
-            .collect();
-        eprintln!("θ₀ = {theta}: AFT branch fold {u} m/s, fold curve {on:?}");
+        let (u, a) = lowest_fold(br.folds.iter().map(|p| (p.speed_m_s, p.rms_midspan_mm)));
+        let on = aft_fold_at(theta);
+        eprintln!(
+            "θ₀ = {theta}: AFT branch fold {u:.9} m/s ({a:.6} mm), fold curve {:.9} m/s ({:.6} mm), difference {:.2e}",
+            on.speed_m_s,
+            on.amplitude_mm,
+            on.speed_m_s - u
+        );
         assert!(
-            on.iter().any(|v| (v - u).abs() < 1e-6),
-            "θ₀ = {theta}: AFT branch fold {u} m/s, fold curve {on:?} ({})",
+            (on.speed_m_s - u).abs() < 1e-6,
+            "θ₀ = {theta}: AFT branch fold {u} m/s, fold curve {} m/s ({})",
+            on.speed_m_s,
             f.stop
         );
+        assert!((on.amplitude_mm / a - 1.0).abs() < 1e-3);
     }
+    let last = f.points.last().unwrap();
+    assert_eq!(last.param, 3.0, "{}", f.stop);
+}
+
+/// Issue 14, item 3 (AFT), beyond θ₀ = 1.757°, where the flutter boundary has closed and no
+/// one-parameter branch starts from a Hopf point: the LCO is reached by time marching
+/// instead (a cycle at 34.9 m/s and θ₀ = 1°, carried to 2° and 2.5° by marching on from the
+/// previous angle's end state), balanced by AFT from the marched state, and its branch is
+/// continued down in U by pseudo-arclength to its folds: the lowest is the map's fold to
+/// 1e-6 m/s. At 2.5° the rest state is stable at that speed (a small disturbance dies out):
+/// the LCO is reachable only from a large one, as the map says.
+#[test]
+fn aft_fold_curve_past_the_closed_flutter_boundary_meets_marched_branches() {
+    let case = Case::tang_dowell();
+    let wing = |theta: f64| {
+        let c = apply(&case, &[(KEY.to_string(), format!("{theta:?}"))]).unwrap();
+        Wing::new(&c).unwrap()
+    };
+    let u = 34.9;
+    let settings = MarchSettings {
+        settle: 40.0,
+        sample: 10.0,
+        ..MarchSettings::default()
+    };
+    let kicked = |m: &Model| {
+        let x = statics::equilibrium(m.wing(), u, &FlutterSettings::default().statics).unwrap();
+        let mut y = m.steady_state(&x);
+        y[m.structure().phi_index(0)] += 0.1f64.to_radians();
+        y
+    };
+    let m1 = Model::new(&wing(1.0), u).unwrap();
+    let mut y = time_march::run(&m1, &kicked(&m1), &settings, |_| {})
+        .unwrap()
+        .y_end;
+    for theta in [1.5, 2.0, 2.5] {
+        let m = Model::new(&wing(theta), u).unwrap();
+        let run = time_march::run(&m, &y, &settings, |_| {}).unwrap();
+        let rec = time_march::record(u, &run, &settings);
+        y = run.y_end.clone();
+        if theta == 1.5 {
+            continue;
+        }
+        let s = AftSettings {
+            floquet_labels: false,
+            ..AftSettings::default()
+        };
+        let guess = AftGuess::State {
+            y: &y,
+            frequency_hz: rec.frequency_hz.unwrap(),
+        };
+        let (x, pt) = aft::aft_point_with(&wing(theta).at(u).unwrap(), &s, guess).unwrap();
+        let mut hb = aft::wing_hb(&m, s.harmonics, None, &x).unwrap();
+        let omega = x[x.len() - 1];
+        let mut cs = s.continuation.clone();
+        cs.scale_x = hb
+            .layout()
+            .scale_vector(hb.system().state_scale(), &[1e-2 * omega]);
+        (cs.p_min, cs.p_max, cs.ds_max) = (30.0, 36.0, FINE_DS_MAX);
+        let start = Start {
+            x,
+            p: u,
+            direction: StartDirection::DecreasingP,
+        };
+        let br = continue_branch(&mut hb, start, &cs, |_| ControlFlow::Continue(())).unwrap();
+        let (uf, a) = lowest_fold(br.folds.iter().map(|p| (p.p, hb.amplitude(&p.x) * 1e3)));
+        let on = aft_fold_at(theta);
+        eprintln!(
+            "θ₀ = {theta}: marched cycle {:.4} mm at {u} m/s; its AFT branch's lowest fold {uf:.9} m/s ({a:.6} mm), fold curve {:.9} m/s ({:.6} mm), difference {:.2e}",
+            pt.rms_midspan_mm,
+            on.speed_m_s,
+            on.amplitude_mm,
+            on.speed_m_s - uf
+        );
+        assert!(
+            (on.speed_m_s - uf).abs() < 1e-6,
+            "θ₀ = {theta}: branch {uf}, curve {}",
+            on.speed_m_s
+        );
+        assert!((on.amplitude_mm / a - 1.0).abs() < 1e-3);
+    }
+    // Rest at 2.5° and 34.9 m/s: stable (no flutter point there), a small kick dies out.
+    let m = Model::new(&wing(2.5), u).unwrap();
+    let run = time_march::run(&m, &kicked(&m), &settings, |_| {}).unwrap();
+    let rec = time_march::record(u, &run, &settings);
+    assert!(rec.rms_midspan_mm < 1e-3, "{} mm", rec.rms_midspan_mm);
 }
 
 /// Re λ of the eigenvalue nearest i·2πf of the linearisation about rest at `key` = `value`

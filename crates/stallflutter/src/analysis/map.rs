@@ -41,10 +41,11 @@ use crate::case::{Case, CaseError};
 use crate::model::{Model, Wing};
 use crate::nl::continuation::Problem;
 use crate::nl::{
-    fold_at, fold_curve, hopf_curve_near, hopf_curve_switch, static_fold_curve,
-    ContinuationSettings, CurveSettings, CurveStart, CurveStop, DoubleHopfPoint, Edge, FoldStart,
-    HbSystem, HopfCurve, HopfCurvePoint, NewtonSettings, Parameter, SecondParameter, SpecialPoint,
-    StartDirection, Window,
+    fold_at, fold_by_extremum, fold_curve, fold_curve_by_extremum, hopf_curve_near,
+    hopf_curve_switch, static_fold_curve, AutonomousHb, ContinuationSettings, CurveSettings,
+    CurveStart, CurveStop, DoubleHopfPoint, Edge, Extremum, ExtremumCurveSettings,
+    ExtremumCurveStop, ExtremumSettings, FoldStart, HbSystem, HopfCurve, HopfCurvePoint,
+    NewtonSettings, Parameter, SecondParameter, SpecialPoint, StartDirection, Window,
 };
 
 /// Settings of a map: the key, its range, the speed window and the continuation.
@@ -326,6 +327,9 @@ pub enum MapError {
     /// The fold curve could not be started on the one-parameter branch's fold.
     #[error("fold curve: {0}")]
     FoldCurve(crate::nl::TwoParamError),
+    /// A point of the AFT fold curve could not be found at its start.
+    #[error("AFT fold curve: {0}")]
+    AftFold(#[from] crate::nl::ExtremumError),
     /// The wing's vector field (the AFT system) could not be built.
     #[error("AFT system: {0}")]
     Aft(#[from] crate::analysis::aft::AftError),
@@ -1404,17 +1408,23 @@ fn fold_curve_result<P: FoldFamily>(
     }
 }
 
-/// [`fold_map`] of the AFT balance: the first genuine fold of the one-parameter AFT branch
-/// (spec §6.3b, its fold located as the zero of dU/ds on the branch, [`aft_branch_full`]) at
-/// each key value of a natural continuation in the key.
+/// [`fold_map`] of the AFT balance (spec §6.3b): the fold located as the extremum of U
+/// along the AFT branch at each key value ([`crate::nl::fold_by_extremum`]), continued in
+/// the key from the first genuine fold of the one-parameter AFT branch at the low end of the
+/// range ([`crate::nl::fold_curve_by_extremum`]).
 ///
 /// The AFT fold system (R = 0, R_x φ = 0, |φ| = 1) is not used: the AFT Jacobian jumps where
-/// a time sample crosses a stall breakpoint, so R_x φ = 0 may have no exact solution at a
-/// fold on a corner of the branch (on `tang-dowell` its Newton line search stalled at
-/// ‖r‖∞ ≈ 3e-5 at θ₀ = 0). The branch's own fold test needs only R and its tangent. The step
-/// in the key starts at `ds` and grows to `ds_max` (fractions of the range) while the fold
-/// speed moves by at most [`AFT_FOLD_SPEED_STEP`] of the window per step, and is halved
-/// (down to [`FOLD_MIN_STEP`]) where it moves more; the stations are landed on exactly.
+/// a time sample crosses a stall breakpoint, so the branch is smooth only piecewise and a
+/// fold on a corner has no solution of R_x φ = 0 (on `tang-dowell` its Newton line search
+/// stalled at ‖r‖∞ ≈ 3e-5 at θ₀ = 0). That U is extremal along the branch holds at any fold.
+/// Each point is searched from the secant predictor of the last two, at fixed key value, so
+/// the curve does not depend on a Hopf point at that value (it goes on where the flutter
+/// boundary has closed). The step in the key starts at `ds` and grows to `ds_max`
+/// (fractions of the range) while the fold speed moves by less than a quarter of
+/// [`AFT_FOLD_SPEED_STEP`] of the window per step, and is halved (down to
+/// [`FOLD_MIN_STEP`]) where it moves by more than that or the search fails; the stations
+/// are landed on exactly. No turning point in the key is passed and no cusp is detected: the
+/// curve stops there, with the reason.
 fn aft_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
     let (k0, k1) = settings.range;
     let (u0, u1) = settings.speeds;
@@ -1425,29 +1435,11 @@ fn aft_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
         floquet_labels: false,
         ..AftSettings::default()
     };
-    // The first genuine fold of the AFT branch at key value `at`, or why there is none.
-    let fold_at_key = |at: f64| -> Result<lco::FoldPoint, String> {
-        let c = key_value(case, &settings.key, at).map_err(|e| e.to_string())?;
-        let w = Arc::new(Wing::new(&c).map_err(|e| e.to_string())?);
-        let b = aft_branch_full(&w, &aft_settings).map_err(|e| e.to_string())?;
-        b.lco.folds.first().cloned().ok_or_else(|| {
-            format!(
-                "the AFT branch at {} = {at} has no genuine fold in {u0}–{u1} m/s (it ended: {})",
-                settings.key, b.lco.stop
-            )
-        })
-    };
-    let point = |at: f64, f: &lco::FoldPoint| MapFoldPoint {
-        param: at,
-        speed_m_s: f.speed_m_s,
-        amplitude_mm: f.rms_midspan_mm,
-        frequency_hz: f.frequency_hz,
-    };
     // The start: errors of the branch itself are the map's errors.
     let start_case = key_value(case, &settings.key, k0)?;
     let wing = Arc::new(Wing::new(&start_case).map_err(flutter::FlutterError::from)?);
     let br = aft_branch_full(&wing, &aft_settings)?;
-    let Some(first) = br.lco.folds.first() else {
+    let (Some(first), Some(x0)) = (br.lco.folds.first(), br.fold_orbits.first()) else {
         return Ok(MapFoldCurve {
             points: Vec::new(),
             special_points: Vec::new(),
@@ -1459,19 +1451,68 @@ fn aft_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
             },
         });
     };
-    let a0 = first.rms_midspan_mm;
-    let mut points = vec![point(k0, first)];
-    let mut special_points = Vec::new();
-    let mut stations: Vec<f64> = settings
-        .fold_stations
+    // A branch that leaves the Hopf point towards lower speeds (subcritical) has its fold
+    // at its lowest speed.
+    let kind = if first.speed_m_s <= br.lco.hopf.speed_m_s {
+        Extremum::Minimum
+    } else {
+        Extremum::Maximum
+    };
+    let mut family = AutonomousHb::new(
+        WingFamily {
+            base: case.clone(),
+            key: settings.key.clone(),
+            speed: first.speed_m_s,
+            scale: br.state_scale.clone(),
+            omega_ref: br.omega_ref,
+            cache: Vec::new(),
+        },
+        br.hb_settings.clone(),
+    )
+    .map_err(crate::analysis::aft::AftError::from)?;
+    let point_settings = ExtremumSettings {
+        corrector: aft_settings.newton,
+        // The mid-span RMS to 1e-9 of itself, U to 1e-9 of the window.
+        amplitude_tol: 1e-9,
+        p2_tol: 1e-9 * (u1 - u0),
+        ..ExtremumSettings::default()
+    };
+    let a_start = family.amplitude(x0);
+    let start = fold_by_extremum(
+        &mut family,
+        x0,
+        k0,
+        first.speed_m_s,
+        a_start,
+        1e-2 * a_start,
+        kind,
+        &point_settings,
+    )?;
+    let curve_settings = ExtremumCurveSettings {
+        point: point_settings,
+        p1_end: k1,
+        p2_window: (u0, u1),
+        step: (settings.ds * span).clamp(FOLD_MIN_STEP * span, settings.ds_max * span),
+        min_step: FOLD_MIN_STEP * span,
+        max_step: settings.ds_max * span,
+        max_p2_change: AFT_FOLD_SPEED_STEP * (u1 - u0),
+        min_amplitude: FOLD_AMPLITUDE_FLOOR * start.amplitude,
+        stations: settings.fold_stations.clone(),
+        max_points: settings.max_points,
+    };
+    let curve = fold_curve_by_extremum(&mut family, &start, kind, &curve_settings)?;
+    // Mid-span RMS (mm) of the balance's amplitude probe, calibrated on the start (the
+    // probe is the mid-span displacement in metres).
+    let points: Vec<MapFoldPoint> = curve
+        .points
         .iter()
-        .copied()
-        .filter(|s| *s > k0 && *s < k1)
+        .map(|p| MapFoldPoint {
+            param: p.p1,
+            speed_m_s: p.p2,
+            amplitude_mm: p.amplitude * 1e3,
+            frequency_hz: p.x[p.x.len() - 1] / (2.0 * std::f64::consts::PI),
+        })
         .collect();
-    stations.sort_by(f64::total_cmp);
-    let (h_min, h_max) = (FOLD_MIN_STEP * span, settings.ds_max * span);
-    let mut h = (settings.ds * span).clamp(h_min, h_max);
-    let max_jump = AFT_FOLD_SPEED_STEP * (u1 - u0);
     let mark = |kind: SpecialKind, p: &MapFoldPoint| MapSpecialPoint {
         kind,
         param: p.param,
@@ -1479,11 +1520,13 @@ fn aft_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
         edge: None,
         direction: None,
     };
-    let direction = |a: &MapFoldPoint, b: &MapFoldPoint| {
-        let (dk, du) = (
-            (b.param - a.param) / span,
-            (b.speed_m_s - a.speed_m_s) / (u1 - u0),
-        );
+    let mut special_points: Vec<MapSpecialPoint> = points
+        .windows(3)
+        .filter(|w| (w[1].speed_m_s - w[0].speed_m_s) * (w[2].speed_m_s - w[1].speed_m_s) < 0.0)
+        .map(|w| mark(SpecialKind::FoldTurningPointSpeed, &w[1]))
+        .collect();
+    let direction = |a: &MapFoldPoint, b: (f64, f64)| {
+        let (dk, du) = ((b.0 - a.param) / span, (b.1 - a.speed_m_s) / (u1 - u0));
         let norm = dk.hypot(du);
         if norm > 0.0 {
             [dk / norm, du / norm]
@@ -1491,78 +1534,44 @@ fn aft_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
             [0.0, 0.0]
         }
     };
-    let stop = loop {
-        if points.len() >= settings.max_points {
-            break FoldStop::MaxPoints {
-                max_points: settings.max_points,
-                segments: 1,
-            };
+    let last = points.last().expect("the curve has its start").clone();
+    let before = points.len().checked_sub(2).map(|i| points[i].clone());
+    let stop = match curve.stop {
+        ExtremumCurveStop::Reached => {
+            special_points.push(MapSpecialPoint {
+                edge: Some("param-max".into()),
+                direction: before
+                    .as_ref()
+                    .map(|b| direction(b, (last.param, last.speed_m_s))),
+                ..mark(SpecialKind::FoldWindowExit, &last)
+            });
+            FoldStop::LeftWindow { edge: "param-max" }
         }
-        let last = points.last().expect("the curve has its start").clone();
-        let mut target = (last.param + h).min(k1);
-        if let Some(s) = stations.iter().copied().find(|s| *s > last.param) {
-            target = target.min(s);
+        ExtremumCurveStop::LeftWindow { p1, p2 } => {
+            let edge = if p2 < u0 { "speed-min" } else { "speed-max" };
+            special_points.push(MapSpecialPoint {
+                edge: Some(edge.into()),
+                direction: Some(direction(&last, (p1, p2))),
+                ..mark(SpecialKind::FoldWindowExit, &last)
+            });
+            FoldStop::LeftWindow { edge }
         }
-        let next = fold_at_key(target);
-        match next {
-            Ok(f) if (f.speed_m_s - last.speed_m_s).abs() <= max_jump => {
-                let pt = point(target, &f);
-                if points.len() >= 2 {
-                    let before = &points[points.len() - 2];
-                    if (last.speed_m_s - before.speed_m_s) * (pt.speed_m_s - last.speed_m_s) < 0.0 {
-                        special_points.push(mark(SpecialKind::FoldTurningPointSpeed, &last));
-                    }
-                }
-                let moved = (pt.speed_m_s - last.speed_m_s).abs() / max_jump;
-                if moved < 0.5 {
-                    h = (2.0 * h).min(h_max);
-                }
-                let small = pt.amplitude_mm < FOLD_AMPLITUDE_FLOOR * a0;
-                points.push(pt);
-                let end = points.last().expect("just pushed");
-                if target >= k1 {
-                    special_points.push(MapSpecialPoint {
-                        edge: Some("param-max".into()),
-                        direction: Some(direction(&last, end)),
-                        ..mark(SpecialKind::FoldWindowExit, end)
-                    });
-                    break FoldStop::LeftWindow { edge: "param-max" };
-                }
-                if small {
-                    break FoldStop::MeetsHopf {
-                        key: settings.key.clone(),
-                        param: end.param,
-                        speed_m_s: end.speed_m_s,
-                        amplitude_mm: end.amplitude_mm,
-                    };
-                }
-            }
-            _ if h > h_min => h = (0.5 * h).max(h_min),
-            result => {
-                let reason = match result {
-                    Err(e) => e,
-                    Ok(f) => format!(
-                        "the first fold of the AFT branch jumps from {:.6} m/s at {} to {:.6} m/s \
-                         at {target} (another fold, or the fold ends between them)",
-                        last.speed_m_s, last.param, f.speed_m_s
-                    ),
-                };
-                if last.amplitude_mm < FOLD_AMPLITUDE_NEAR_HOPF * a0 {
-                    break FoldStop::MeetsHopf {
-                        key: settings.key.clone(),
-                        param: last.param,
-                        speed_m_s: last.speed_m_s,
-                        amplitude_mm: last.amplitude_mm,
-                    };
-                }
-                break FoldStop::Stuck {
-                    key: settings.key.clone(),
-                    param: last.param,
-                    speed_m_s: Some(last.speed_m_s),
-                    reason,
-                };
-            }
-        }
+        ExtremumCurveStop::AmplitudeVanished { .. } => FoldStop::MeetsHopf {
+            key: settings.key.clone(),
+            param: last.param,
+            speed_m_s: last.speed_m_s,
+            amplitude_mm: last.amplitude_mm,
+        },
+        ExtremumCurveStop::MaxPoints => FoldStop::MaxPoints {
+            max_points: settings.max_points,
+            segments: 1,
+        },
+        ExtremumCurveStop::Stuck { reason, .. } => FoldStop::Stuck {
+            key: settings.key.clone(),
+            param: last.param,
+            speed_m_s: Some(last.speed_m_s),
+            reason,
+        },
     };
     Ok(MapFoldCurve {
         points,
