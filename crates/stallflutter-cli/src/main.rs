@@ -144,8 +144,8 @@ enum Command {
         out: Option<PathBuf>,
     },
     /// Flutter (Hopf) curve in the plane of a case key and the airspeed with its criticality,
-    /// and the fold curve of the classical LCO branch: turning points, zero-Hopf points,
-    /// cusps, where the curves leave the window.
+    /// and the fold curve of the LCO branch (classical or AFT HB): turning points, zero-Hopf
+    /// points, cusps, where the curves leave the window.
     Map {
         /// Dotted case key of the second parameter, e.g. environment.root_angle_deg.
         #[arg(long, value_name = "KEY")]
