@@ -521,6 +521,37 @@ fn aft_fold_curve_meets_the_folds_of_the_aft_branches() {
     assert_eq!(last.param, 3.0, "{}", f.stop);
 }
 
+/// The AFT fold curve on a second wing, `tang-dowell-reference` (θ₀ 0–1°): at θ₀ = 0.5° it
+/// is on the lowest fold of the one-parameter AFT branch to 1e-6 m/s.
+#[test]
+fn aft_fold_curve_meets_the_aft_branch_reference_case() {
+    let case = Case::tang_dowell_reference();
+    let mut settings = MapSettings::new(KEY, (0.0, 1.0), (1.0, 45.0));
+    settings.method = Method::Aft;
+    settings.fold_stations = vec![0.5];
+    let f = fold_map(&case, &settings).unwrap();
+    let on = f.points.iter().find(|p| p.param == 0.5).unwrap();
+    let c = apply(&case, &[(KEY.to_string(), "0.5".to_string())]).unwrap();
+    let mut aft = AftSettings {
+        speed_range: (1.0, 45.0),
+        floquet_labels: false,
+        ..AftSettings::default()
+    };
+    aft.continuation.ds_max = FINE_DS_MAX;
+    let br = aft_branch(&Wing::new(&c).unwrap(), &aft).unwrap();
+    let (u, a) = lowest_fold(br.folds.iter().map(|p| (p.speed_m_s, p.rms_midspan_mm)));
+    eprintln!(
+        "reference, θ₀ = 0.5: AFT branch fold {u:.9} m/s ({a:.6} mm), fold curve {:.9} m/s ({:.6} mm), {} points, stop: {}",
+        on.speed_m_s,
+        on.amplitude_mm,
+        f.points.len(),
+        f.stop
+    );
+    assert!((on.speed_m_s - u).abs() < 1e-6);
+    assert!((on.amplitude_mm / a - 1.0).abs() < 1e-3);
+    assert_eq!(f.points.last().unwrap().param, 1.0, "{}", f.stop);
+}
+
 /// Issue 14, item 3 (AFT), beyond θ₀ = 1.757°, where the flutter boundary has closed and no
 /// one-parameter branch starts from a Hopf point: the LCO is reached by time marching
 /// instead (a cycle at 34.9 m/s and θ₀ = 1°, carried to 2° and 2.5° by marching on from the
