@@ -19,9 +19,12 @@
 //!
 //! [`fold_curve_by_extremum`] follows the fold in p₁ by natural continuation (secant
 //! predictor of x, p₂ and A from the last two points, adaptive step, stations landed on
-//! exactly). It passes no turning point of the curve in p₁ and detects no cusp: where the
-//! extremum disappears (two folds merge, or the fold leaves the branch) it stops and says
-//! where and why.
+//! exactly). It passes no turning point of the curve in p₁. Where the extremum disappears
+//! at a finite amplitude — a minimum and a maximum of p₂(A) merge, a cusp — every step down
+//! to the smallest finds p₂ moving one way along the branch, and the curve ends there as
+//! [`ExtremumCurveStop::Vanished`], the cusp located to within that step. (Where another
+//! extremum lies within reach of the predictor, the curve moves on to it instead; a
+//! change of p₂ beyond `max_p2_change` in one step is refused as such a jump.)
 
 use faer::{Mat, MatMut};
 
@@ -66,6 +69,8 @@ pub struct ExtremumSettings {
     /// The search keeps the amplitude above this fraction of the guess's: a branch along
     /// which p₂ moves one way all the way down to its Hopf point is `NoExtremum`.
     pub min_amplitude_ratio: f64,
+    /// ...and below this multiple of it: p₂ still moving one way there is `NoExtremum`.
+    pub max_amplitude_ratio: f64,
 }
 
 impl Default for ExtremumSettings {
@@ -77,6 +82,7 @@ impl Default for ExtremumSettings {
             p2_tol: 1e-12,
             max_solves: 80,
             min_amplitude_ratio: 1e-3,
+            max_amplitude_ratio: 3.0,
         }
     }
 }
@@ -284,10 +290,11 @@ pub fn fold_by_extremum<P: Problem + SecondParameter>(
     if !(settings.amplitude_tol > 0.0
         && settings.parameter_step > 0.0
         && settings.p2_tol >= 0.0
-        && (0.0..1.0).contains(&settings.min_amplitude_ratio))
+        && (0.0..1.0).contains(&settings.min_amplitude_ratio)
+        && settings.max_amplitude_ratio > 1.0)
     {
         return Err(ExtremumError::Invalid(
-            "amplitude_tol and parameter_step must be positive, p2_tol not negative, min_amplitude_ratio in [0, 1)",
+            "amplitude_tol and parameter_step must be positive, p2_tol not negative, min_amplitude_ratio in [0, 1), max_amplitude_ratio > 1",
         ));
     }
     let s = kind.sign();
@@ -313,10 +320,11 @@ pub fn fold_by_extremum<P: Problem + SecondParameter>(
     // The search stays above a fraction of the guess's amplitude: a branch that falls all
     // the way to its Hopf point (amplitude 0) has no fold to find.
     let floor = settings.min_amplitude_ratio * amplitude;
-    let mut c = (b + GOLD * (b - a)).max(floor);
+    let ceiling = settings.max_amplitude_ratio * amplitude;
+    let mut c = (b + GOLD * (b - a)).clamp(floor, ceiling);
     let mut fc = f(&mut branch, c)?;
     while fc < fb {
-        let next = (c + GOLD * (c - b)).max(floor);
+        let next = (c + GOLD * (c - b)).clamp(floor, ceiling);
         if branch.solves >= settings.max_solves || next == c {
             return Err(ExtremumError::NoExtremum {
                 p1,
@@ -464,6 +472,20 @@ pub enum ExtremumCurveStop {
     },
     /// The point budget was used up.
     MaxPoints,
+    /// Beyond the last point (p1, p2) the fold no longer exists: at every step down to
+    /// `min_step` p₂ moves one way along the whole searched branch. A fold that merges with
+    /// another (a maximum with a minimum) and vanishes does this: a cusp, located within
+    /// `step` of p1.
+    Vanished {
+        /// First parameter of the last point.
+        p1: f64,
+        /// Its p₂.
+        p2: f64,
+        /// Its amplitude.
+        amplitude: f64,
+        /// The last step tried.
+        step: f64,
+    },
     /// No step from the last point (p1, p2) succeeded down to `min_step`; `reason` is the
     /// last attempt's failure.
     Stuck {
@@ -556,7 +578,14 @@ pub fn fold_curve_by_extremum<P: Problem + SecondParameter>(
         if amp.is_nan() || amp <= 0.0 {
             amp = last.amplitude;
         }
-        let width = (2.0 * (amp - last.amplitude).abs()).max(1e-2 * amp);
+        // First bracket: twice the predicted move of the amplitude (near a cusp the fold's
+        // neighbour lies about as far away as the fold moves in a step, so a wider bracket
+        // would jump past it); a hundredth of it before there is a secant.
+        let width = if points.len() >= 2 {
+            (2.0 * (amp - last.amplitude).abs()).max(1e-9 * amp)
+        } else {
+            1e-2 * amp
+        };
         let tried = fold_by_extremum(problem, &x, target, p2, amp, width, kind, &c.point);
         let failure = match tried {
             Ok(f) if (f.p2 - last.p2).abs() <= c.max_p2_change => {
@@ -585,6 +614,14 @@ pub fn fold_curve_by_extremum<P: Problem + SecondParameter>(
                 "the fold moved from p2 = {:.9e} at p1 = {:.9e} to {:.9e} at {:.9e}, more than the {:.3e} allowed in one step (another fold, or the fold ends between them)",
                 last.p2, last.p1, f.p2, f.p1, c.max_p2_change
             ),
+            Err(ExtremumError::NoExtremum { .. }) if h <= c.min_step => {
+                break ExtremumCurveStop::Vanished {
+                    p1: last.p1,
+                    p2: last.p2,
+                    amplitude: last.amplitude,
+                    step: h,
+                }
+            }
             Err(e) => e.to_string(),
         };
         if h > c.min_step {

@@ -321,3 +321,117 @@ fn no_extremum_is_reported_within_the_budget() {
         "{got:?}"
     );
 }
+
+/// ż = (g(|z|) + iω) z with g = β₁ + (r − 1)³ − β₂ (r − 1): cycles of radius r where
+/// β₁(r) = −(r − 1)³ + β₂ (r − 1). For β₂ > 0 the branch has a minimum of β₁ at
+/// r = 1 − s and a maximum at 1 + s, s = √(β₂/3), β₁* = ∓2s³; they merge at the cusp
+/// (β₂, β₁) = (0, 0), r = 1, and for β₂ < 0 the branch has no fold.
+#[derive(Debug, Clone)]
+struct CuspSystem {
+    beta1: f64,
+}
+
+impl SecondParameter for CuspSystem {
+    fn second_parameter(&self) -> f64 {
+        self.beta1
+    }
+    fn set_second_parameter(&mut self, p2: f64) {
+        self.beta1 = p2;
+    }
+}
+
+impl HbSystem for CuspSystem {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn mass(&mut self, _p: f64, mut out: MatMut<'_, f64>) {
+        out.fill(0.0);
+        out[(0, 0)] = 1.0;
+        out[(1, 1)] = 1.0;
+    }
+    fn rhs(&mut self, y: &[f64], p: f64, out: &mut [f64]) {
+        let r = y[0].hypot(y[1]);
+        let g = self.beta1 + (r - 1.0).powi(3) - p * (r - 1.0);
+        out[0] = g * y[0] - OMEGA * y[1];
+        out[1] = OMEGA * y[0] + g * y[1];
+    }
+    fn jacobian(&mut self, y: &[f64], p: f64, mut out: MatMut<'_, f64>) {
+        let r = y[0].hypot(y[1]);
+        let g = self.beta1 + (r - 1.0).powi(3) - p * (r - 1.0);
+        // ∂g/∂y_c = g′(r) y_c / r.
+        let dg = (3.0 * (r - 1.0).powi(2) - p) / r;
+        for i in 0..2 {
+            for j in 0..2 {
+                out[(i, j)] = dg * y[j] * y[i] + if i == j { g } else { 0.0 };
+            }
+        }
+        out[(0, 1)] -= OMEGA;
+        out[(1, 0)] += OMEGA;
+    }
+}
+
+/// The minimum-fold curve of the cusp system from β₂ = 0.3 towards −0.1: every point on
+/// β₁ = −2s³, r = 1 − s to 1e-9, and the curve ends where the fold vanishes
+/// (`Vanished`), at the cusp β₂ = 0 to within the smallest step.
+#[test]
+fn extremum_fold_curve_ends_at_the_cusp() {
+    let hb = AutonomousHb::new(CuspSystem { beta1: 0.0 }, HbSettings::default()).unwrap();
+    let mut hb = hb;
+    let beta2 = 0.3;
+    let s = (beta2 / 3.0f64).sqrt();
+    let r0 = 0.9 * (1.0 - s);
+    let l = hb.layout();
+    let mut x = vec![0.0; hb.dim()];
+    x[l.sin_index(1, 0)] = r0;
+    x[l.cos_index(1, 1)] = -r0;
+    x[l.coeff_len()] = OMEGA;
+    let b0 = -(r0 - 1.0).powi(3) + beta2 * (r0 - 1.0);
+    let start = fold_by_extremum(
+        &mut hb,
+        &x,
+        beta2,
+        b0,
+        r0,
+        0.02,
+        Extremum::Minimum,
+        &extremum_settings(),
+    )
+    .unwrap();
+    let min_step = 1e-5;
+    let settings = ExtremumCurveSettings {
+        point: extremum_settings(),
+        p1_end: -0.1,
+        p2_window: (-1.0, 1.0),
+        step: 0.02,
+        min_step,
+        max_step: 0.05,
+        max_p2_change: 0.05,
+        min_amplitude: 1e-3,
+        stations: Vec::new(),
+        max_points: 400,
+    };
+    let curve = fold_curve_by_extremum(&mut hb, &start, Extremum::Minimum, &settings).unwrap();
+    for p in &curve.points {
+        let s = (p.p1 / 3.0).sqrt();
+        assert!(
+            (p.p2 + 2.0 * s.powi(3)).abs() < 1e-9,
+            "β₂ {}: β₁ {} closed form {}",
+            p.p1,
+            p.p2,
+            -2.0 * s.powi(3)
+        );
+        assert!(
+            (p.amplitude - (1.0 - s)).abs() < 1e-4,
+            "β₂ {}: r {}",
+            p.p1,
+            p.amplitude
+        );
+    }
+    match curve.stop {
+        ExtremumCurveStop::Vanished { p1, .. } => {
+            eprintln!("{} points, vanished at β₂ = {p1:.3e}", curve.points.len());
+            assert!(p1 > 0.0 && p1 < 2.0 * min_step, "cusp at β₂ = {p1}");
+        }
+        other => panic!("the curve did not end at the cusp: {other:?}"),
+    }
+}

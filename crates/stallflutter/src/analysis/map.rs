@@ -1110,6 +1110,19 @@ pub enum FoldStop {
         /// Its amplitude (mid-span RMS, mm).
         amplitude_mm: f64,
     },
+    /// The fold vanishes beyond (param, U): it merges with another fold of the branch (a
+    /// cusp, located to within `step` in the key). Only the AFT curve ends so; the classical
+    /// one passes its cusps.
+    Vanished {
+        /// The dotted case key.
+        key: String,
+        /// Key value of the last point.
+        param: f64,
+        /// Its fold speed (m/s).
+        speed_m_s: f64,
+        /// The smallest step in the key that found no fold.
+        step: f64,
+    },
     /// The fold curve could not be started or traced at all.
     Failed(String),
 }
@@ -1155,6 +1168,15 @@ impl std::fmt::Display for FoldStop {
             } => write!(
                 f,
                 "the cycle shrinks to the equilibrium (A = {amplitude_mm:.4} mm) at {key} = {param}, U = {speed_m_s} m/s: the fold meets the Hopf curve"
+            ),
+            FoldStop::Vanished {
+                key,
+                param,
+                speed_m_s,
+                step,
+            } => write!(
+                f,
+                "the fold vanishes within {step:.3e} beyond {key} = {param}, U = {speed_m_s} m/s: it merges with another fold of the branch (a cusp)"
             ),
             FoldStop::Failed(reason) => write!(f, "no fold curve: {reason}"),
         }
@@ -1423,8 +1445,8 @@ fn fold_curve_result<P: FoldFamily>(
 /// (fractions of the range) while the fold speed moves by less than a quarter of
 /// [`AFT_FOLD_SPEED_STEP`] of the window per step, and is halved (down to
 /// [`FOLD_MIN_STEP`]) where it moves by more than that or the search fails; the stations
-/// are landed on exactly. No turning point in the key is passed and no cusp is detected: the
-/// curve stops there, with the reason.
+/// are landed on exactly. No turning point in the key is passed; where the fold vanishes (it
+/// merges with another: a cusp) the curve ends with a `cusp` point and [`FoldStop::Vanished`].
 fn aft_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, MapError> {
     let (k0, k1) = settings.range;
     let (u0, u1) = settings.speeds;
@@ -1566,6 +1588,15 @@ fn aft_fold_map(case: &Case, settings: &MapSettings) -> Result<MapFoldCurve, Map
             max_points: settings.max_points,
             segments: 1,
         },
+        ExtremumCurveStop::Vanished { step, .. } => {
+            special_points.push(mark(SpecialKind::Cusp, &last));
+            FoldStop::Vanished {
+                key: settings.key.clone(),
+                param: last.param,
+                speed_m_s: last.speed_m_s,
+                step,
+            }
+        }
         ExtremumCurveStop::Stuck { reason, .. } => FoldStop::Stuck {
             key: settings.key.clone(),
             param: last.param,
