@@ -285,6 +285,53 @@ fn map_in_torsion_damping_from_zero_on_hale() {
     check_ends(&case, "damping.torsion", (0.0, 0.02), (25.0, 40.0));
 }
 
+/// On a wing with a linear structure whose equilibrium is unstalled (`goland` with the stall
+/// model on, θ₀ 0–1°) the vector field is linear near rest, so l₁ = 0: every Hopf point is
+/// `neutral` (no l₁) and no generalized Hopf point or l₁ sign change is reported. Before,
+/// the third differences' noise (|l₁| ≈ 1e-10, against 3e-5 on `tang-dowell`) was reported
+/// as sub- and supercritical in turn, with seven `l1-sign-jump` points. Checked against the
+/// classical HB branch at θ₀ = 0, an independent formulation: below stall its points all lie
+/// at the flutter speed (the branch leaves the Hopf point vertically, dU/dA² = 0).
+#[test]
+fn hopf_points_of_a_linear_wing_below_stall_are_neutral() {
+    let case = case::load(Some("goland"), &["aero.stall.model=onera".to_string()]).unwrap();
+    let speeds = (120.0, 180.0);
+    let map = flutter_map(&case, &MapSettings::new(KEY, (0.0, 1.0), speeds)).unwrap();
+    assert!(map.hopf_curve.len() > 5);
+    for p in &map.hopf_curve {
+        assert_eq!(p.criticality, "neutral", "{p:?}");
+        assert!(p.l1.is_none());
+    }
+    assert!(
+        !map.special_points.iter().any(|s| matches!(
+            s.kind,
+            SpecialKind::GeneralizedHopf | SpecialKind::L1SignJump
+        )),
+        "{:?}",
+        map.special_points
+    );
+    let settings = ClassicalSettings {
+        speed_range: speeds,
+        ..ClassicalSettings::default()
+    };
+    let br = classical_branch(&Wing::new(&case).unwrap(), &settings).unwrap();
+    let uh = map.hopf_curve[0].speed_m_s;
+    let below: Vec<_> = br
+        .branch
+        .iter()
+        .take_while(|p| p.peak_alpha_deg < case.aero.stall.angle_deg)
+        .collect();
+    eprintln!(
+        "goland θ₀ = 0: U_H = {uh} m/s; {} branch points below stall, speeds {:?}",
+        below.len(),
+        below.iter().map(|p| p.speed_m_s).collect::<Vec<_>>()
+    );
+    assert!(below.len() >= 2);
+    for p in below {
+        assert!((p.speed_m_s - uh).abs() < 1e-6 * uh, "{} m/s", p.speed_m_s);
+    }
+}
+
 /// Re λ of the eigenvalue nearest i·2πf of the linearisation about rest at (θ₀, U).
 fn rest_growth(case: &Case, theta: f64, u: f64, frequency_hz: f64) -> f64 {
     growth_at(case, KEY, theta, u, frequency_hz)

@@ -15,8 +15,9 @@
 //! curve of the LCO branch: classical (spec §6.3a) by the fold system of `cycle_fold`
 //! corrected at fixed key value (`fold_at`) in natural continuation across the non-smooth
 //! points of the stall's describing function, with pseudo-arclength only through its turning
-//! points in the key; AFT (§6.3b) by the one-parameter AFT branch's own fold test (dU/ds = 0)
-//! at each key value of a natural continuation in the key.
+//! points in the key; AFT (§6.3b) as the extremum of U along the AFT branch at each key value
+//! (`nl::fold_by_extremum`: the AFT branch is only piecewise smooth), in natural continuation
+//! in the key.
 //!
 //! Several modes: [`flutter_map`] traces the Hopf curve of every mode whose branch of the
 //! flutter sweep crosses Re λ = 0 at either end of the key's range, reports where two curves
@@ -37,7 +38,7 @@ use crate::analysis::harmonic_balance::{
 };
 use crate::analysis::lco;
 use crate::analysis::statics;
-use crate::case::{Case, CaseError};
+use crate::case::{Case, CaseError, Nonlinearity};
 use crate::model::{Model, Wing};
 use crate::nl::continuation::Problem;
 use crate::nl::{
@@ -122,7 +123,9 @@ pub struct MapHopfPoint {
     /// First Lyapunov coefficient of the smooth model (module docs), if it could be formed.
     pub l1: Option<f64>,
     /// "subcritical" (l₁ > 0: the cycles born here coexist with stable rest, hysteresis),
-    /// "supercritical" (l₁ < 0) or "unknown" (l₁ could not be formed); see [`criticality`].
+    /// "supercritical" (l₁ < 0), "neutral" (the vector field is linear near rest, l₁ = 0:
+    /// [`NEUTRAL`]; `l1` is then `None`) or "unknown" (l₁ could not be formed); see
+    /// [`criticality`].
     pub criticality: String,
     /// The equilibrium (full state of spec §5) at this point.
     #[serde(skip)]
@@ -832,20 +835,55 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
         i += 1;
     }
 
-    let mut hopf_curve = Vec::new();
+    let mut hopf_curve: Vec<MapHopfPoint> = Vec::new();
     let mut special_points: Vec<MapSpecialPoint> = Vec::new();
+    // With a linear structure and no strip stalled at the equilibrium the vector field is
+    // linear near rest (the stall ramp is flat up to the stall angle): l₁ = 0 exactly, and
+    // the computed one is the noise of its third differences. Such points are `neutral`.
+    let linear_structure = case.structure.nonlinearity == Nonlinearity::Linear;
+    let n_coords = model.n_coords();
     for (index, t) in curves.iter().enumerate() {
-        hopf_curve.extend(t.curve.points.iter().map(|p| MapHopfPoint {
-            param: p.p1,
-            speed_m_s: p.p2,
-            frequency_hz: p.omega / two_pi,
-            mode: t.mode.clone(),
-            curve: index,
-            l1: p.l1.clone().ok(),
-            criticality: criticality(p.l1.clone().ok()).to_string(),
-            state: p.y.clone(),
+        for p in &t.curve.points {
+            let neutral = linear_structure
+                && family
+                    .at(p.p1)
+                    .is_some_and(|hb| hb.model().stalled_strips(&p.y[..n_coords]) == 0);
+            let l1 = if neutral { None } else { p.l1.clone().ok() };
+            hopf_curve.push(MapHopfPoint {
+                param: p.p1,
+                speed_m_s: p.p2,
+                frequency_hz: p.omega / two_pi,
+                mode: t.mode.clone(),
+                curve: index,
+                l1,
+                criticality: if neutral {
+                    NEUTRAL.to_string()
+                } else {
+                    criticality(l1).to_string()
+                },
+                state: p.y.clone(),
+            });
+        }
+        // A zero or sign change of l₁ among neutral points is noise.
+        let on_curve: Vec<&MapHopfPoint> = hopf_curve.iter().filter(|h| h.curve == index).collect();
+        let nearest_neutral = |sp: &MapSpecialPoint| {
+            on_curve
+                .iter()
+                .min_by(|a, b| {
+                    let d = |h: &MapHopfPoint| {
+                        (h.param - sp.param).abs() / (k1 - k0)
+                            + (h.speed_m_s - sp.speed_m_s).abs() / (u1 - u0)
+                    };
+                    d(a).total_cmp(&d(b))
+                })
+                .is_some_and(|h| h.criticality == NEUTRAL)
+        };
+        special_points.extend(curve_special_points(&t.curve).into_iter().filter(|sp| {
+            !(matches!(
+                sp.kind,
+                SpecialKind::GeneralizedHopf | SpecialKind::L1SignJump
+            ) && nearest_neutral(sp))
         }));
-        special_points.extend(curve_special_points(&t.curve));
     }
     special_points.extend(crossings.iter().map(|&(p, u)| mode_crossing(p, u)));
     let stop = if curves.len() == 1 && notes.is_empty() {
@@ -1036,6 +1074,16 @@ fn stop_text(stop: &CurveStop, settings: &MapSettings) -> String {
 /// (`l1-sign-jump` when its sign changes there): the criticality flips without a smooth
 /// generalized Hopf point.
 pub fn criticality(l1: Option<f64>) -> &'static str {
+    criticality_of(l1)
+}
+
+/// The criticality of a Hopf point where the vector field is linear near rest (a linear
+/// structure, no strip stalled at the equilibrium): l₁ = 0, the cycles are neutral to third
+/// order, and the LCO branch leaves the Hopf point vertically until stall begins; which way
+/// it bends then is the branch's (`hb`), not the Hopf point's.
+pub const NEUTRAL: &str = "neutral";
+
+fn criticality_of(l1: Option<f64>) -> &'static str {
     match l1 {
         Some(v) if v > 0.0 => "subcritical",
         Some(v) if v < 0.0 => "supercritical",

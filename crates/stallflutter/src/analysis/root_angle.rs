@@ -670,6 +670,14 @@ fn findings(
              born there."
                 .to_string(),
         );
+    } else if !crit.is_empty() && crit.iter().all(|c| *c == map::NEUTRAL) {
+        out.push(
+            "The Hopf points are neutral at every root angle of the table where there is \
+             flutter: the wing is linear near rest (a linear structure, no strip stalled), so \
+             l₁ = 0 and the LCO branch leaves the flutter point vertically, bending only once \
+             stall begins (see the HB branch)."
+                .to_string(),
+        );
     } else if !crit.is_empty() && crit.iter().all(|c| *c == crit[0]) {
         out.push(format!(
             "The flutter speed is {} at every root angle of the table where there is flutter.",
