@@ -2108,7 +2108,8 @@ pub fn table(r: &MapResult) -> String {
     s
 }
 
-/// `map.json` (the whole result), `map_hopf.csv` (param, speed_m_s, frequency_hz, l1) and
+/// `map.json` (the whole result), `map_hopf.csv` (param, speed_m_s, frequency_hz, l1 — NaN
+/// where there is none —, curve: `hopf_curve[].curve`, whose mode `map.json` names) and
 /// `map_fold.csv` (param, speed_m_s, amplitude_mm, frequency_hz) into `dir`.
 pub fn write(dir: &std::path::Path, r: &MapResult) -> Result<(), crate::output::OutputError> {
     use crate::output::{write_csv, write_json};
@@ -2122,12 +2123,13 @@ pub fn write(dir: &std::path::Path, r: &MapResult) -> Result<(), crate::output::
                 p.speed_m_s,
                 p.frequency_hz,
                 p.l1.unwrap_or(f64::NAN),
+                p.curve as f64,
             ]
         })
         .collect();
     write_csv(
         dir.join("map_hopf.csv"),
-        &["param", "speed_m_s", "frequency_hz", "l1"],
+        &["param", "speed_m_s", "frequency_hz", "l1", "curve"],
         &rows,
     )?;
     let rows: Vec<Vec<f64>> = r
