@@ -332,6 +332,64 @@ fn hopf_points_of_a_linear_wing_below_stall_are_neutral() {
     }
 }
 
+/// Where the classical fold curve rises above the divergence speed (the static branch from
+/// rest ends below the fold: `tang-dowell` from θ₀ ≈ 2.67°) the root-angle study says so.
+/// The end of the static branch is checked independently, by the flutter sweep's static
+/// fold at the table angles on either side: at 2.5° the map's fold lies below it, at 2.75°
+/// above it, and the reported angle lies between. (No one-parameter classical branch exists
+/// there to check the fold itself: no Hopf point from 1.757° on; the AFT fold curve, checked
+/// at 2.5° against a branch from a time-marched cycle, lies 0.1 m/s above the classical one.)
+#[test]
+fn root_angle_study_flags_the_fold_above_divergence() {
+    use stallflutter::analysis::root_angle::{self, RootAngleSettings};
+    let case = Case::tang_dowell();
+    let speeds = (1.0, 45.0);
+    let settings = RootAngleSettings {
+        range_deg: (0.0, 3.0),
+        rows: 13,
+        ds: 0.02,
+        ds_max: 0.05,
+        max_points: 400,
+        check_angles: Vec::new(),
+    };
+    let map = stallflutter::analysis::map::map(
+        &case,
+        &settings.map_settings(speeds, &Default::default()),
+    )
+    .unwrap();
+    let ra = root_angle::assemble(&settings, speeds, Ok(map), Vec::new());
+    let finding = ra
+        .findings
+        .iter()
+        .find(|f| f.contains("above the divergence"))
+        .unwrap_or_else(|| panic!("no finding: {:#?}", ra.findings));
+    let at: f64 = finding
+        .trim_start_matches("From θ0 = ")
+        .split('°')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let speeds_list: Vec<f64> = (0..45).map(|i| 1.0 + i as f64).collect();
+    let side = |theta: f64| {
+        let row = ra.rows.iter().find(|r| r.root_angle_deg == theta).unwrap();
+        let fold = row.fold_speed_m_s.unwrap();
+        let c = apply(&case, &[(KEY.to_string(), format!("{theta:?}"))]).unwrap();
+        let res = flutter::sweep(
+            &Wing::new(&c).unwrap(),
+            &speeds_list,
+            &FlutterSettings::default(),
+        )
+        .unwrap();
+        let end = res.static_fold_speed_m_s.unwrap();
+        eprintln!("θ₀ = {theta}: map fold {fold:.4} m/s, static branch ends at {end:.4} m/s");
+        fold > end
+    };
+    eprintln!("{finding}");
+    assert!(!side(2.5) && side(2.75));
+    assert!(at > 2.5 && at < 2.75, "{at}");
+}
+
 /// Re λ of the eigenvalue nearest i·2πf of the linearisation about rest at (θ₀, U).
 fn rest_growth(case: &Case, theta: f64, u: f64, frequency_hz: f64) -> f64 {
     growth_at(case, KEY, theta, u, frequency_hz)

@@ -540,7 +540,7 @@ pub fn assemble(
             }
         })
         .collect();
-    let findings = findings(&r, hopf, &rows, &checks, settings, speeds);
+    let findings = findings(&r, &curves, &rows, &checks, settings, speeds);
     RootAngleMap {
         map: Some(r),
         rows,
@@ -553,7 +553,7 @@ pub fn assemble(
 /// What the map shows, in sentences.
 fn findings(
     r: &MapResult,
-    hopf: &[(f64, f64, f64, String)],
+    curves: &Curves,
     rows: &[RootAngleRow],
     checks: &[RootAngleCheck],
     settings: &RootAngleSettings,
@@ -561,6 +561,7 @@ fn findings(
 ) -> Vec<String> {
     let (k0, k1) = settings.range_deg;
     let (u0, u1) = speeds;
+    let hopf = &curves.hopf;
     let mut out = Vec::new();
     let sp = |kind: &'static str| r.special_points.iter().filter(move |s| s.kind == kind);
     if let Some(first) = r.hopf_curve.first() {
@@ -712,6 +713,25 @@ fn findings(
             out.push(format!(
                 "Cusps of the fold curve (two folds merge): {}.",
                 cusps.join("; ")
+            ));
+        }
+        // The fold's cycles oscillate about the balance's mean state; where the fold speed
+        // is above the divergence speed the static branch from rest has already ended there,
+        // so those cycles are not about it, and a sweep from rest diverges before it.
+        if let Some(p) = r.fold_curve.iter().find(|p| {
+            curves
+                .at(p.param)
+                .divergence
+                .is_some_and(|d| p.speed_m_s > d.value)
+        }) {
+            let d = curves.at(p.param).divergence.expect("found with one");
+            out.push(format!(
+                "From θ0 = {:.3}° the fold speed ({:.3} m/s there) is above the divergence \
+                 speed ({:.3} m/s): the static branch from rest has ended below it, so the \
+                 fold's cycles oscillate about a mean state off that branch and a speed sweep \
+                 from rest diverges before it; the fold curve there is outside the paper's \
+                 protocol.",
+                p.param, p.speed_m_s, d.value
             ));
         }
         if hi > reach + 1e-9 * (k1 - k0) && reach.is_finite() {
