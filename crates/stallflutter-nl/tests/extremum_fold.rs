@@ -24,25 +24,16 @@ const OMEGA: f64 = 2.0;
 const RC: f64 = 0.5;
 const C: f64 = 1.0;
 
-/// The kinked Bautin system with p (of HbSystem) = β₂ and the second parameter β₁.
+/// ż = (g(r; β₁, β₂) + iω) z, r = |z|, in Cartesian coordinates: the cycles are circles of
+/// radius r with g(r) = 0. p (of HbSystem) = β₂, the second parameter β₁; `rate` gives
+/// (g, ∂g/∂r) at (r, β₁, β₂).
 #[derive(Debug, Clone)]
-struct KinkedBautin {
+struct Radial {
     beta1: f64,
+    rate: fn(f64, f64, f64) -> (f64, f64),
 }
 
-impl KinkedBautin {
-    fn g(&self, rho: f64, beta2: f64) -> (f64, f64, f64) {
-        let r = rho.sqrt();
-        let stalled = r > RC;
-        let g = self.beta1 + beta2 * rho - rho * rho - if stalled { C * (r - RC) } else { 0.0 };
-        // ∂g/∂ρ without the kink, and the kink's ∂/∂ρ of c(√ρ − r_c)⁺.
-        let dg = beta2 - 2.0 * rho;
-        let dk = if stalled { C * 0.5 / r } else { 0.0 };
-        (g, dg, dk)
-    }
-}
-
-impl SecondParameter for KinkedBautin {
+impl SecondParameter for Radial {
     fn second_parameter(&self) -> f64 {
         self.beta1
     }
@@ -51,7 +42,7 @@ impl SecondParameter for KinkedBautin {
     }
 }
 
-impl HbSystem for KinkedBautin {
+impl HbSystem for Radial {
     fn dim(&self) -> usize {
         2
     }
@@ -61,20 +52,54 @@ impl HbSystem for KinkedBautin {
         out[(1, 1)] = 1.0;
     }
     fn rhs(&mut self, y: &[f64], p: f64, out: &mut [f64]) {
-        let (g, _, _) = self.g(y[0] * y[0] + y[1] * y[1], p);
+        let (g, _) = (self.rate)(y[0].hypot(y[1]), self.beta1, p);
         out[0] = g * y[0] - OMEGA * y[1];
         out[1] = OMEGA * y[0] + g * y[1];
     }
     fn jacobian(&mut self, y: &[f64], p: f64, mut out: MatMut<'_, f64>) {
-        let (g, dg, dk) = self.g(y[0] * y[0] + y[1] * y[1], p);
-        for r in 0..2 {
-            for c in 0..2 {
-                out[(r, c)] = 2.0 * (dg - dk) * y[c] * y[r] + if r == c { g } else { 0.0 };
+        let r = y[0].hypot(y[1]);
+        let (g, dg) = (self.rate)(r, self.beta1, p);
+        // ∂g/∂y_c = g′(r) y_c / r.
+        for i in 0..2 {
+            for j in 0..2 {
+                out[(i, j)] = dg / r * y[j] * y[i] + if i == j { g } else { 0.0 };
             }
         }
         out[(0, 1)] -= OMEGA;
         out[(1, 0)] += OMEGA;
     }
+}
+
+/// The kinked Bautin rate g = β₁ + β₂ r² − r⁴ − c (r − r_c)⁺ (module docs).
+fn kinked(r: f64, beta1: f64, beta2: f64) -> (f64, f64) {
+    let stalled = r > RC;
+    let kink = if stalled { C * (r - RC) } else { 0.0 };
+    let slope = if stalled { C } else { 0.0 };
+    (
+        beta1 + beta2 * r * r - r.powi(4) - kink,
+        2.0 * beta2 * r - 4.0 * r.powi(3) - slope,
+    )
+}
+
+/// The cusp rate g = β₁ + (r − 1)³ − β₂ (r − 1) ([`extremum_fold_curve_ends_at_the_cusp`]).
+fn cusp(r: f64, beta1: f64, beta2: f64) -> (f64, f64) {
+    (
+        beta1 + (r - 1.0).powi(3) - beta2 * (r - 1.0),
+        3.0 * (r - 1.0).powi(2) - beta2,
+    )
+}
+
+/// The balance (one harmonic; the cycles are circles) of the radial system with `rate` and
+/// its exact cycle of radius `r`: y = r (sin θ, −cos θ), which meets the phase condition
+/// a₁ = 0 of the first state.
+fn circle_of(rate: fn(f64, f64, f64) -> (f64, f64), r: f64) -> (AutonomousHb<Radial>, Vec<f64>) {
+    let hb = AutonomousHb::new(Radial { beta1: 0.0, rate }, HbSettings::default()).unwrap();
+    let l = hb.layout();
+    let mut x = vec![0.0; hb.dim()];
+    x[l.sin_index(1, 0)] = r;
+    x[l.cos_index(1, 1)] = -r;
+    x[l.coeff_len()] = OMEGA;
+    (hb, x)
 }
 
 fn tight() -> NewtonSettings {
@@ -107,15 +132,9 @@ fn beta1_of(r: f64, beta2: f64) -> f64 {
     -beta2 * r * r + r.powi(4) + C * (r - RC).max(0.0)
 }
 
-/// The balance (one harmonic; the cycles are circles) and the exact cycle of radius `r` at
-/// β₂: y = r (sin θ, −cos θ), which meets the phase condition a₁ = 0 of the first state.
-fn circle(r: f64, beta2: f64) -> (AutonomousHb<KinkedBautin>, Vec<f64>, f64) {
-    let hb = AutonomousHb::new(KinkedBautin { beta1: 0.0 }, HbSettings::default()).unwrap();
-    let l = hb.layout();
-    let mut x = vec![0.0; hb.dim()];
-    x[l.sin_index(1, 0)] = r;
-    x[l.cos_index(1, 1)] = -r;
-    x[l.coeff_len()] = OMEGA;
+/// The kinked system's cycle of radius `r` at β₂ and its β₁.
+fn circle(r: f64, beta2: f64) -> (AutonomousHb<Radial>, Vec<f64>, f64) {
+    let (hb, x) = circle_of(kinked, r);
     (hb, x, beta1_of(r, beta2))
 }
 
@@ -251,7 +270,7 @@ fn extremum_fold_curve_follows_the_closed_form_through_the_kink() {
     assert!(on_kink >= 3);
 
     // The same fold as a maximum of −β₁: the system with β₁ replaced by its negative.
-    struct Negated(AutonomousHb<KinkedBautin>);
+    struct Negated(AutonomousHb<Radial>);
     impl SecondParameter for Negated {
         fn second_parameter(&self) -> f64 {
             -self.0.second_parameter()
@@ -322,69 +341,20 @@ fn no_extremum_is_reported_within_the_budget() {
     );
 }
 
-/// ż = (g(|z|) + iω) z with g = β₁ + (r − 1)³ − β₂ (r − 1): cycles of radius r where
-/// β₁(r) = −(r − 1)³ + β₂ (r − 1). For β₂ > 0 the branch has a minimum of β₁ at
+/// The radial system with the cusp rate g = β₁ + (r − 1)³ − β₂ (r − 1): cycles of radius r
+/// where β₁(r) = −(r − 1)³ + β₂ (r − 1). For β₂ > 0 the branch has a minimum of β₁ at
 /// r = 1 − s and a maximum at 1 + s, s = √(β₂/3), β₁* = ∓2s³; they merge at the cusp
 /// (β₂, β₁) = (0, 0), r = 1, and for β₂ < 0 the branch has no fold.
-#[derive(Debug, Clone)]
-struct CuspSystem {
-    beta1: f64,
-}
-
-impl SecondParameter for CuspSystem {
-    fn second_parameter(&self) -> f64 {
-        self.beta1
-    }
-    fn set_second_parameter(&mut self, p2: f64) {
-        self.beta1 = p2;
-    }
-}
-
-impl HbSystem for CuspSystem {
-    fn dim(&self) -> usize {
-        2
-    }
-    fn mass(&mut self, _p: f64, mut out: MatMut<'_, f64>) {
-        out.fill(0.0);
-        out[(0, 0)] = 1.0;
-        out[(1, 1)] = 1.0;
-    }
-    fn rhs(&mut self, y: &[f64], p: f64, out: &mut [f64]) {
-        let r = y[0].hypot(y[1]);
-        let g = self.beta1 + (r - 1.0).powi(3) - p * (r - 1.0);
-        out[0] = g * y[0] - OMEGA * y[1];
-        out[1] = OMEGA * y[0] + g * y[1];
-    }
-    fn jacobian(&mut self, y: &[f64], p: f64, mut out: MatMut<'_, f64>) {
-        let r = y[0].hypot(y[1]);
-        let g = self.beta1 + (r - 1.0).powi(3) - p * (r - 1.0);
-        // ∂g/∂y_c = g′(r) y_c / r.
-        let dg = (3.0 * (r - 1.0).powi(2) - p) / r;
-        for i in 0..2 {
-            for j in 0..2 {
-                out[(i, j)] = dg * y[j] * y[i] + if i == j { g } else { 0.0 };
-            }
-        }
-        out[(0, 1)] -= OMEGA;
-        out[(1, 0)] += OMEGA;
-    }
-}
-
-/// The minimum-fold curve of the cusp system from β₂ = 0.3 towards −0.1: every point on
+///
+/// The minimum-fold curve from β₂ = 0.3 towards −0.1: every point on
 /// β₁ = −2s³, r = 1 − s to 1e-9, and the curve ends where the fold vanishes
 /// (`Vanished`), at the cusp β₂ = 0 to within the smallest step.
 #[test]
 fn extremum_fold_curve_ends_at_the_cusp() {
-    let hb = AutonomousHb::new(CuspSystem { beta1: 0.0 }, HbSettings::default()).unwrap();
-    let mut hb = hb;
     let beta2 = 0.3;
     let s = (beta2 / 3.0f64).sqrt();
     let r0 = 0.9 * (1.0 - s);
-    let l = hb.layout();
-    let mut x = vec![0.0; hb.dim()];
-    x[l.sin_index(1, 0)] = r0;
-    x[l.cos_index(1, 1)] = -r0;
-    x[l.coeff_len()] = OMEGA;
+    let (mut hb, x) = circle_of(cusp, r0);
     let b0 = -(r0 - 1.0).powi(3) + beta2 * (r0 - 1.0);
     let start = fold_by_extremum(
         &mut hb,
