@@ -637,3 +637,38 @@ pub fn fold_curve_by_extremum<P: Problem + SecondParameter>(
     };
     Ok(ExtremumCurve { points, stop })
 }
+
+/// A one-parameter [`Problem`] R(x, p) seen as a two-parameter one whose second parameter is
+/// p (the p₁ of every call is ignored), so that [`fold_by_extremum`] finds the extremum of p
+/// along the problem's own branch, e.g. to refine a fold that [`crate::continue_branch`]
+/// detected on a branch that is only piecewise smooth.
+pub struct AlongBranch<'a, P> {
+    /// The one-parameter problem.
+    pub problem: &'a mut P,
+    /// Its parameter p (the second parameter seen from outside).
+    pub p: f64,
+}
+
+impl<P: Problem> Problem for AlongBranch<'_, P> {
+    fn dim(&self) -> usize {
+        self.problem.dim()
+    }
+    fn residual(&mut self, x: &[f64], _p1: f64, r: &mut [f64]) {
+        self.problem.residual(x, self.p, r)
+    }
+    fn jacobian(&mut self, x: &[f64], _p1: f64, jx: MatMut<'_, f64>, jp: &mut [f64]) {
+        self.problem.jacobian(x, self.p, jx, jp)
+    }
+    fn amplitude(&self, x: &[f64]) -> f64 {
+        self.problem.amplitude(x)
+    }
+}
+
+impl<P> SecondParameter for AlongBranch<'_, P> {
+    fn second_parameter(&self) -> f64 {
+        self.p
+    }
+    fn set_second_parameter(&mut self, p2: f64) {
+        self.p = p2;
+    }
+}

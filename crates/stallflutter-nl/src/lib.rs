@@ -67,8 +67,8 @@ pub use continuation::{
 };
 pub use cycle_fold::{fold_at, fold_curve, FoldCurve, FoldPoint, FoldStart};
 pub use extremum_fold::{
-    fold_by_extremum, fold_curve_by_extremum, Extremum, ExtremumCurve, ExtremumCurveSettings,
-    ExtremumCurveStop, ExtremumError, ExtremumFold, ExtremumSettings,
+    fold_by_extremum, fold_curve_by_extremum, AlongBranch, Extremum, ExtremumCurve,
+    ExtremumCurveSettings, ExtremumCurveStop, ExtremumError, ExtremumFold, ExtremumSettings,
 };
 pub use floquet::{floquet, FloquetError, FloquetResult, FloquetSettings};
 pub use hb::{

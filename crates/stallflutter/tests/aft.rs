@@ -521,3 +521,42 @@ fn floquet_labels_agree_with_time_marching() {
         }
     }
 }
+
+/// A reported defect: at θ₀ = 0.5° on `tang-dowell` the AFT branch (default steps) passed a
+/// pair of folds (two minima and a maximum of U within 1e-3 m/s) in one step and bisected
+/// dU/ds = 0 to a fold at 33.953151 m/s, 6.6e-4 m/s above the lowest. Each detected fold is
+/// now refined as the extremum of U along the branch: the default branch's fold is the
+/// lowest fold of a branch with ten times finer steps and the continuation's own fold test
+/// (independent of the refinement) to 1e-6 m/s; without the refinement the defect is there.
+#[test]
+fn aft_fold_is_refined_past_a_pair_of_close_folds() {
+    seq();
+    let c = case::load(None, &["environment.root_angle_deg=0.5".to_string()]).unwrap();
+    let wing = Wing::new(&c).unwrap();
+    let base = AftSettings {
+        speed_range: (1.0, 45.0),
+        floquet_labels: false,
+        ..AftSettings::default()
+    };
+    let lowest = |s: &AftSettings| {
+        let br = aft::aft_branch(&wing, s).unwrap();
+        br.folds
+            .iter()
+            .map(|f| f.speed_m_s)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let refined = lowest(&base);
+    let unrefined = lowest(&AftSettings {
+        refine_folds: false,
+        ..base.clone()
+    });
+    let mut fine = AftSettings {
+        refine_folds: false,
+        ..base.clone()
+    };
+    fine.continuation.ds_max = 0.2;
+    let fine = lowest(&fine);
+    eprintln!("θ₀ = 0.5°: AFT fold refined {refined:.9}, unrefined {unrefined:.9}, fine steps {fine:.9} m/s");
+    assert!((refined - fine).abs() < 1e-6);
+    assert!(unrefined - fine > 1e-4);
+}

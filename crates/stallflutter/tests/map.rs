@@ -573,10 +573,11 @@ fn lowest_fold(folds: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
     folds.min_by(|a, b| a.0.total_cmp(&b.0)).unwrap()
 }
 
-/// Largest arclength step of the one-parameter AFT branches the curve is checked against.
-/// The default (2) steps over a pair of folds at θ₀ = 0.5° and refines a fold 6.6e-4 m/s
-/// above the lowest; at 0.2 the branch resolves them, and 0.05 gives the same lowest fold
-/// to 1e-12 m/s.
+/// Largest arclength step of the one-parameter AFT branches the curve is checked against,
+/// whose folds are the continuation's own (`refine_folds: false`: the bisection of
+/// dU/ds = 0, independent of the curve's extremum search). With the default step (2) it
+/// passes a pair of folds at θ₀ = 0.5° and bisects to a fold 6.6e-4 m/s above the lowest;
+/// at 0.2 the branch resolves them, and 0.05 gives the same lowest fold to 1e-12 m/s.
 const FINE_DS_MAX: f64 = 0.2;
 
 /// Issue 14, item 3 (AFT): the fold curve of the AFT balance (3 harmonics, the full model)
@@ -602,6 +603,7 @@ fn aft_fold_curve_meets_the_folds_of_the_aft_branches() {
         let mut aft = AftSettings {
             speed_range: (1.0, 45.0),
             floquet_labels: false,
+            refine_folds: false,
             ..AftSettings::default()
         };
         aft.continuation.ds_max = FINE_DS_MAX;
@@ -640,6 +642,7 @@ fn aft_fold_curve_meets_the_aft_branch_reference_case() {
     let mut aft = AftSettings {
         speed_range: (1.0, 45.0),
         floquet_labels: false,
+        refine_folds: false,
         ..AftSettings::default()
     };
     aft.continuation.ds_max = FINE_DS_MAX;

@@ -40,9 +40,10 @@ use crate::model::Wing;
 use crate::model::{Model, ModelError, Workspace};
 use crate::nl::hb::HbLayout;
 use crate::nl::{
-    floquet, hopf_start, AutonomousHb, ContinuationError, ContinuationSettings, FloquetError,
-    FloquetSettings, HbError, HbSettings, HbSystem, HopfError, HopfPoint, NewtonError,
-    NewtonSettings, NewtonSystem, NewtonWorkspace, PhaseCondition, Problem,
+    floquet, fold_by_extremum, hopf_start, AlongBranch, AutonomousHb, ContinuationError,
+    ContinuationSettings, Extremum, ExtremumSettings, FloquetError, FloquetSettings, HbError,
+    HbSettings, HbSystem, HopfError, HopfPoint, NewtonError, NewtonSettings, NewtonSystem,
+    NewtonWorkspace, PhaseCondition, Problem,
 };
 use crate::ode::{OdeSystem, Rk4};
 use std::sync::Arc;
@@ -211,6 +212,11 @@ pub struct AftSettings {
     /// Label every point by Floquet multipliers (spec §6.4); `false` leaves `stable` false and
     /// the multiplier fields NaN.
     pub floquet_labels: bool,
+    /// Refine every fold the continuation detects as the extremum of U along the branch
+    /// (`refine_fold`): the AFT branch is only piecewise smooth, and a step can pass a pair
+    /// of folds. `false`: the continuation's own fold (the bisection of dU/ds = 0).
+    #[serde(default = "refine_by_default")]
+    pub refine_folds: bool,
     /// Cancel flag and progress of the run: the Hopf search per speed, the
     /// continuation per point; not a numerical setting, so not serialised.
     #[serde(skip)]
@@ -257,9 +263,14 @@ impl Default for AftSettings {
             reference_amplitude_mm: None,
             max_tip_twist_deg: 60.0,
             floquet_labels: true,
+            refine_folds: true,
             control: crate::control::Control::none(),
         }
     }
+}
+
+fn refine_by_default() -> bool {
+    true
 }
 
 /// Why the AFT balance, its Hopf start or its branch failed; each says at which speed.
@@ -855,11 +866,27 @@ pub fn aft_branch_full(wing: &Arc<Wing>, settings: &AftSettings) -> Result<AftBr
     // Sign changes of dU/ds on the vertical segment are round-off, not folds.
     let speeds: Vec<f64> = points.iter().map(|p| p.1).collect();
     let departure = lco::departure_index(&speeds, lco::VERTICAL_SEGMENT_RELATIVE * hopf.speed);
-    let folds: Vec<(Vec<f64>, f64)> = folds
+    let mut folds: Vec<(Vec<f64>, f64)> = folds
         .into_iter()
         .filter(|(after, _, _)| lco::is_genuine_fold(*after, departure))
-        .map(|(_, x, u)| (x, u))
+        .map(|(after, x, u)| {
+            if !settings.refine_folds {
+                return (x, u);
+            }
+            // U at the point after the fold says which extremum it is.
+            let kind = match points.get(after) {
+                Some((_, next)) if *next < u => Extremum::Maximum,
+                _ => Extremum::Minimum,
+            };
+            refine_fold(&mut formulation.hb, &x, u, kind, (lo, hi)).unwrap_or((x, u))
+        })
         .collect();
+    // Two detected folds refined onto the same extremum are one fold.
+    let midspan = |x: &[f64]| layout.rms_about_mean(x, &probes.midspan);
+    folds.dedup_by(|a, b| {
+        (a.1 - b.1).abs() <= 1e-6 * (hi - lo)
+            && (midspan(&a.0) - midspan(&b.0)).abs() <= 1e-6 * midspan(&b.0)
+    });
     let fold_points: Vec<FoldPoint> = folds
         .iter()
         .map(|(x, u)| FoldPoint {
@@ -888,6 +915,47 @@ pub fn aft_branch_full(wing: &Arc<Wing>, settings: &AftSettings) -> Result<AftBr
         omega_ref: hopf.omega,
         unknown_scale,
     })
+}
+
+/// A fold that the continuation detected on the AFT branch, refined as the extremum of U
+/// along the branch ([`crate::nl::fold_by_extremum`], amplitude-controlled points): the AFT
+/// branch is only piecewise smooth (its Jacobian jumps where a time sample crosses the stall
+/// breakpoint), and a step of the continuation can pass a pair of folds that lie close
+/// together (on `tang-dowell` at θ₀ = 0.5° two minima and a maximum 1e-3 m/s apart), where
+/// the bisection of dU/ds = 0 lands on neither. `None` when the search fails (the detected
+/// fold is then kept) or ends more than 1 % of the speed window away (another fold).
+fn refine_fold(
+    hb: &mut AutonomousHb<WingHb>,
+    x: &[f64],
+    u: f64,
+    kind: Extremum,
+    (lo, hi): (f64, f64),
+) -> Option<(Vec<f64>, f64)> {
+    let settings = ExtremumSettings {
+        corrector: NewtonSettings {
+            abs_tol: 1e-9,
+            step_tol: 1e-10,
+            max_iterations: 50,
+            min_damping: 1.0 / 1024.0,
+        },
+        amplitude_tol: 1e-9,
+        p2_tol: 1e-9 * (hi - lo),
+        ..ExtremumSettings::default()
+    };
+    let amplitude = hb.amplitude(x);
+    let mut along = AlongBranch { problem: hb, p: u };
+    let f = fold_by_extremum(
+        &mut along,
+        x,
+        0.0,
+        u,
+        amplitude,
+        1e-2 * amplitude,
+        kind,
+        &settings,
+    )
+    .ok()?;
+    ((f.p2 - u).abs() <= 1e-2 * (hi - lo)).then_some((f.x, f.p2))
 }
 
 /// The AFT balance as an LCO formulation for the one tracer ([`lco::trace`]): the balance
