@@ -268,6 +268,38 @@ fn check_ends(case: &Case, key: &str, range: (f64, f64), speeds: (f64, f64)) {
     }
 }
 
+/// A map whose range flutters only at its high end in the speed window (`tang-dowell`,
+/// θ₀ 0–1°, U 1–35 m/s: the flutter speed is 36.44 m/s at 0° and 34.63 m/s at 1°) starts
+/// at the high end and traces the curve down in θ₀ (before: `NoStart` at 0°). Its start is
+/// the flutter sweep's point at 1° and its exit through the speed window's top is where the
+/// sweep (bisection, 1–45 m/s) finds flutter at 35 m/s, both to 1e-6 m/s; with no flutter
+/// at either end the error names both.
+#[test]
+fn map_starts_at_the_high_end_when_the_low_end_does_not_flutter() {
+    let case = Case::tang_dowell();
+    let map = flutter_map(&case, &MapSettings::new(KEY, (0.0, 1.0), (1.0, 35.0))).unwrap();
+    let curve = primary(&map);
+    let (uf, ff) = sweep_key(&case, KEY, 1.0, (1.0, 45.0));
+    assert_eq!(curve[0].param, 1.0);
+    assert!(
+        (curve[0].speed_m_s - uf).abs() < 1e-6 && (curve[0].frequency_hz - ff).abs() < 1e-6 * ff
+    );
+    let exit = map
+        .special_points
+        .iter()
+        .find(|s| s.kind == SpecialKind::WindowExit)
+        .unwrap();
+    assert_eq!(exit.edge.as_deref(), Some("speed-max"), "{}", map.stop);
+    let (u_exit, _) = sweep_key(&case, KEY, exit.param, (1.0, 45.0));
+    eprintln!(
+        "start {} m/s at 1°; exit at θ₀ = {:.6}°, sweep there {u_exit} m/s",
+        curve[0].speed_m_s, exit.param
+    );
+    assert!((u_exit - 35.0).abs() < 1e-6, "{u_exit}");
+    let err = flutter_map(&case, &MapSettings::new(KEY, (2.0, 3.0), (1.0, 45.0))).unwrap_err();
+    assert!(err.to_string().contains("= 2 or 3"), "{err}");
+}
+
 /// Issue 14, bug 1: on goland (linear, no gravity, zero root angle) the chordwise mode is
 /// undamped and uncoupled from the air, so it sits on the imaginary axis at every speed; the
 /// map took it for the critical mode and its Hopf system was singular at the start.

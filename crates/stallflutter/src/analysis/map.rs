@@ -312,13 +312,15 @@ pub enum MapError {
     /// A static equilibrium on the curve.
     #[error(transparent)]
     Static(#[from] statics::StaticError),
-    /// No flutter point at the start of the key's range.
-    #[error("no flutter point at {key} = {value} in {lo}–{hi} m/s: the map needs a start on the Hopf curve")]
+    /// No flutter point at either end of the key's range.
+    #[error("no flutter point at {key} = {value} or {end} in {lo}–{hi} m/s: the map needs a start on the Hopf curve at one end of the key's range")]
     NoStart {
         /// The dotted case key.
         key: String,
-        /// Its value at the start.
+        /// Its value at the low end.
         value: f64,
+        /// Its value at the high end.
+        end: f64,
         /// Lowest speed searched (m/s).
         lo: f64,
         /// Highest speed searched (m/s).
@@ -634,7 +636,8 @@ fn mode_crossing(param: f64, speed_m_s: f64) -> MapSpecialPoint {
 }
 
 /// The Hopf (flutter) curves of `case` in (key, U): the flutter mode's, started from the
-/// flutter point of the one-parameter flutter sweep at the low end of the key's range, then
+/// flutter point of the one-parameter flutter sweep at the low end of the key's range (at
+/// the high end when nothing flutters at the low end), then
 /// the curve of every other crossing of Re λ = 0 that the sweeps at both ends of the range
 /// find (each mode's branch, either way) and that no curve traced so far passes through, and
 /// at every crossing of two curves (a refined double-Hopf point on the stability boundary)
@@ -645,19 +648,53 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
     check_settings(settings)?;
     let (k0, k1) = settings.range;
     let (u0, u1) = settings.speeds;
-    // Start: the flutter point at the low end of the range.
+    // Start: the flutter point at the low end of the range, else at the high end.
     let start_case = key_value(case, &settings.key, k0)?;
-    let base = Wing::new(&start_case).map_err(flutter::FlutterError::from)?;
+    let low = Wing::new(&start_case).map_err(flutter::FlutterError::from)?;
     let speeds: Vec<f64> = (0..settings.sweep_points)
         .map(|i| u0 + (u1 - u0) * i as f64 / (settings.sweep_points - 1) as f64)
         .collect();
-    let res = flutter::sweep(&base, &speeds, &settings.flutter)?;
-    let uf = res.flutter_speed_m_s.ok_or_else(|| MapError::NoStart {
-        key: settings.key.clone(),
-        value: k0,
-        lo: u0,
-        hi: u1,
-    })?;
+    let res_low = flutter::sweep(&low, &speeds, &settings.flutter)?;
+    // What did not work beyond the first curve, for the stop text.
+    let mut notes: Vec<String> = Vec::new();
+    // The high end's sweep: the other modes' crossings there, and the start when nothing
+    // flutters at the low end. A sweep that fails at the high end leaves the curves from
+    // the low end standing.
+    let high_end = key_value(case, &settings.key, k1).and_then(|c| {
+        let end = Wing::new(&c).map_err(flutter::FlutterError::from)?;
+        let r = flutter::sweep(&end, &speeds, &settings.flutter)?;
+        Ok((end, r))
+    });
+    let (high, res_end) = match high_end {
+        Ok((w, r)) => (Some(w), Some(r)),
+        Err(e) => {
+            if res_low.flutter_speed_m_s.is_none() {
+                return Err(e);
+            }
+            notes.push(format!("no flutter sweep at {} = {k1}: {e}", settings.key));
+            (None, None)
+        }
+    };
+    let (base, res, k_start, start_direction) = match (&high, &res_end) {
+        _ if res_low.flutter_speed_m_s.is_some() => {
+            (low.clone(), &res_low, k0, StartDirection::IncreasingP)
+        }
+        (Some(w), Some(r)) if r.flutter_speed_m_s.is_some() => {
+            (w.clone(), r, k1, StartDirection::DecreasingP)
+        }
+        _ => {
+            return Err(MapError::NoStart {
+                key: settings.key.clone(),
+                value: k0,
+                end: k1,
+                lo: u0,
+                hi: u1,
+            })
+        }
+    };
+    let uf = res
+        .flutter_speed_m_s
+        .expect("the start's sweep has a flutter point");
     let x = statics::equilibrium(&base, uf, &settings.flutter.statics)?;
     let model = Model::new(&base, uf).map_err(flutter::FlutterError::from)?;
     let pair = flutter::pair_near(&model, &x, res.flutter_frequency_hz.unwrap_or(0.0))?;
@@ -683,9 +720,9 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
     let cs = curve_settings(settings);
     let start = CurveStart {
         y,
-        p1: k0,
+        p1: k_start,
         p2: uf,
-        direction: StartDirection::IncreasingP,
+        direction: start_direction,
     };
     // Seeded with the sweep's flutter pair: an undamped mode that no airspeed couples (the
     // chordwise mode of a wing without root angle or gravity) sits on the imaginary axis at
@@ -695,24 +732,9 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
         mode: mode.clone(),
         curve,
     }];
-    // What did not work beyond the first curve, for the stop text.
-    let mut notes: Vec<String> = Vec::new();
-
     // The other modes' crossings at both ends of the range.
-    // A sweep that fails at the high end leaves the curves from the low end standing.
-    let res_end = key_value(case, &settings.key, k1).and_then(|c| {
-        let end = Wing::new(&c).map_err(flutter::FlutterError::from)?;
-        Ok(flutter::sweep(&end, &speeds, &settings.flutter)?)
-    });
-    let res_end = match res_end {
-        Ok(r) => Some(r),
-        Err(e) => {
-            notes.push(format!("no flutter sweep at {} = {k1}: {e}", settings.key));
-            None
-        }
-    };
     let neutral = settings.flutter.neutral;
-    let mut starts = mode_starts(&res, k0, neutral, StartDirection::IncreasingP);
+    let mut starts = mode_starts(&res_low, k0, neutral, StartDirection::IncreasingP);
     if let Some(r) = &res_end {
         starts.extend(mode_starts(r, k1, neutral, StartDirection::DecreasingP));
     }
