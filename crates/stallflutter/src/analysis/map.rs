@@ -822,7 +822,7 @@ pub fn flutter_map(case: &Case, settings: &MapSettings) -> Result<MapResult, Map
             let f2 = d.lambda2.im / two_pi;
             let named = match &res_end {
                 Some(r) if (k1 - d.p1).abs() < (d.p1 - k0).abs() => mode_named(r, d.p2, f2),
-                _ => mode_named(&res, d.p2, f2),
+                _ => mode_named(&res_low, d.p2, f2),
             };
             // Both ways from the crossing, as one curve: the decreasing half reversed, then
             // the increasing half without its repeated start.
