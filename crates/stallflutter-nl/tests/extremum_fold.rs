@@ -138,18 +138,14 @@ fn circle(r: f64, beta2: f64) -> (AutonomousHb<Radial>, Vec<f64>, f64) {
     (hb, x, beta1_of(r, beta2))
 }
 
-/// At a smooth fold (β₂ = 0.3) and on the kink (β₂ = 1): β₁ to 1e-10 and r to the
-/// closed form; the reported spread bounds the error; the fold system of `cycle_fold` has
-/// no solution on the kink.
-#[test]
-fn extremum_fold_matches_closed_form_smooth_and_on_the_kink() {
-    // From the cycle at 70 % of the fold's radius.
-    let r0 = 0.7 * closed_form(0.3).1;
-    let (mut hb, x, b0) = circle(r0, 0.3);
+/// The kinked system's minimum fold at β₂, searched from its cycle of radius `r0` with a
+/// first bracket of ± 0.05, and the balance.
+fn search_from(r0: f64, beta2: f64) -> (AutonomousHb<Radial>, stallflutter_nl::ExtremumFold) {
+    let (mut hb, x, b0) = circle(r0, beta2);
     let f = fold_by_extremum(
         &mut hb,
         &x,
-        0.3,
+        beta2,
         b0,
         r0,
         0.05,
@@ -157,6 +153,16 @@ fn extremum_fold_matches_closed_form_smooth_and_on_the_kink() {
         &extremum_settings(),
     )
     .unwrap();
+    (hb, f)
+}
+
+/// At a smooth fold (β₂ = 0.3) and on the kink (β₂ = 1): β₁ to 1e-10 and r to the
+/// closed form; the reported spread bounds the error; the fold system of `cycle_fold` has
+/// no solution on the kink.
+#[test]
+fn extremum_fold_matches_closed_form_smooth_and_on_the_kink() {
+    // From the cycle at 70 % of the fold's radius.
+    let (_, f) = search_from(0.7 * closed_form(0.3).1, 0.3);
     let (b1, r) = closed_form(0.3);
     assert!((f.p2 - b1).abs() < 1e-10, "β₁ {} closed form {b1}", f.p2);
     assert!(
@@ -168,19 +174,7 @@ fn extremum_fold_matches_closed_form_smooth_and_on_the_kink() {
     assert!(f.bracket.0 <= r && r <= f.bracket.1 || (f.amplitude - r).abs() < 1e-5);
 
     // On the kink, from a point of the branch at β₂ = 1.
-    let r0 = 0.8 * RC;
-    let (mut hb, x, b0) = circle(r0, 1.0);
-    let f = fold_by_extremum(
-        &mut hb,
-        &x,
-        1.0,
-        b0,
-        r0,
-        0.05,
-        Extremum::Minimum,
-        &extremum_settings(),
-    )
-    .unwrap();
+    let (mut hb, f) = search_from(0.8 * RC, 1.0);
     let (b1, r) = closed_form(1.0);
     assert!((f.p2 - b1).abs() < 1e-10, "β₁ {} closed form {b1}", f.p2);
     assert!(

@@ -612,6 +612,22 @@ fn lowest_fold(folds: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
 /// at 0.2 the branch resolves them, and 0.05 gives the same lowest fold to 1e-12 m/s.
 const FINE_DS_MAX: f64 = 0.2;
 
+/// The lowest fold (speed, mid-span RMS mm) of the one-parameter AFT branch of `case` at
+/// root angle `theta` from its Hopf point, with [`FINE_DS_MAX`] steps and the continuation's
+/// own fold test.
+fn reference_aft_fold(case: &Case, theta: f64) -> (f64, f64) {
+    let c = apply(case, &[(KEY.to_string(), format!("{theta:?}"))]).unwrap();
+    let mut aft = AftSettings {
+        speed_range: (1.0, 45.0),
+        floquet_labels: false,
+        refine_folds: false,
+        ..AftSettings::default()
+    };
+    aft.continuation.ds_max = FINE_DS_MAX;
+    let br = aft_branch(&Wing::new(&c).unwrap(), &aft).unwrap();
+    lowest_fold(br.folds.iter().map(|p| (p.speed_m_s, p.rms_midspan_mm)))
+}
+
 /// Issue 14, item 3 (AFT): the fold curve of the AFT balance (3 harmonics, the full model)
 /// in (θ₀, U). Each of its points is the extremum of U along the AFT branch parametrised by
 /// amplitude (`nl::fold_by_extremum`: amplitude-controlled Newton points, bracketing and
@@ -631,16 +647,7 @@ fn aft_fold_curve_meets_the_folds_of_the_aft_branches() {
     let case = Case::tang_dowell();
     let f = aft_fold_curve();
     for theta in [0.5, 1.0, 1.5] {
-        let c = apply(&case, &[(KEY.to_string(), format!("{theta:?}"))]).unwrap();
-        let mut aft = AftSettings {
-            speed_range: (1.0, 45.0),
-            floquet_labels: false,
-            refine_folds: false,
-            ..AftSettings::default()
-        };
-        aft.continuation.ds_max = FINE_DS_MAX;
-        let br = aft_branch(&Wing::new(&c).unwrap(), &aft).unwrap();
-        let (u, a) = lowest_fold(br.folds.iter().map(|p| (p.speed_m_s, p.rms_midspan_mm)));
+        let (u, a) = reference_aft_fold(&case, theta);
         let on = aft_fold_at(theta);
         eprintln!(
             "θ₀ = {theta}: AFT branch fold {u:.9} m/s ({a:.6} mm), fold curve {:.9} m/s ({:.6} mm), difference {:.2e}",
@@ -670,16 +677,7 @@ fn aft_fold_curve_meets_the_aft_branch_reference_case() {
     settings.fold_stations = vec![0.5];
     let f = fold_map(&case, &settings).unwrap();
     let on = f.points.iter().find(|p| p.param == 0.5).unwrap();
-    let c = apply(&case, &[(KEY.to_string(), "0.5".to_string())]).unwrap();
-    let mut aft = AftSettings {
-        speed_range: (1.0, 45.0),
-        floquet_labels: false,
-        refine_folds: false,
-        ..AftSettings::default()
-    };
-    aft.continuation.ds_max = FINE_DS_MAX;
-    let br = aft_branch(&Wing::new(&c).unwrap(), &aft).unwrap();
-    let (u, a) = lowest_fold(br.folds.iter().map(|p| (p.speed_m_s, p.rms_midspan_mm)));
+    let (u, a) = reference_aft_fold(&case, 0.5);
     eprintln!(
         "reference, θ₀ = 0.5: AFT branch fold {u:.9} m/s ({a:.6} mm), fold curve {:.9} m/s ({:.6} mm), {} points, stop: {}",
         on.speed_m_s,

@@ -878,7 +878,8 @@ pub fn aft_branch_full(wing: &Arc<Wing>, settings: &AftSettings) -> Result<AftBr
                 Some((_, next)) if *next < u => Extremum::Maximum,
                 _ => Extremum::Minimum,
             };
-            refine_fold(&mut formulation.hb, &x, u, kind, (lo, hi)).unwrap_or((x, u))
+            refine_fold(&mut formulation.hb, &x, u, kind, (lo, hi), settings.newton)
+                .unwrap_or((x, u))
         })
         .collect();
     // Two detected folds refined onto the same extremum are one fold.
@@ -923,21 +924,18 @@ pub fn aft_branch_full(wing: &Arc<Wing>, settings: &AftSettings) -> Result<AftBr
 /// breakpoint), and a step of the continuation can pass a pair of folds that lie close
 /// together (on `tang-dowell` at θ₀ = 0.5° two minima and a maximum 1e-3 m/s apart), where
 /// the bisection of dU/ds = 0 lands on neither. `None` when the search fails (the detected
-/// fold is then kept) or ends more than 1 % of the speed window away (another fold).
+/// fold is then kept) or ends more than 1 % of the speed window away (another fold). Each
+/// point is solved by `corrector` (the settings' `newton`).
 fn refine_fold(
     hb: &mut AutonomousHb<WingHb>,
     x: &[f64],
     u: f64,
     kind: Extremum,
     (lo, hi): (f64, f64),
+    corrector: NewtonSettings,
 ) -> Option<(Vec<f64>, f64)> {
     let settings = ExtremumSettings {
-        corrector: NewtonSettings {
-            abs_tol: 1e-9,
-            step_tol: 1e-10,
-            max_iterations: 50,
-            min_damping: 1.0 / 1024.0,
-        },
+        corrector,
         amplitude_tol: 1e-9,
         p2_tol: 1e-9 * (hi - lo),
         ..ExtremumSettings::default()
