@@ -473,7 +473,11 @@ fn run(cli: Cli, so: &mut String) -> Result<Outcome> {
                     settings.method == stallflutter::analysis::lco::Method::Aft,
                     "--harmonics {h}: only with --method aft (the classical HB has one)"
                 );
-                usage_ensure!(h >= 1, "--harmonics {h}: need at least 1");
+                usage_ensure!(
+                    (1..=stallflutter::analysis::aft::MAX_HARMONICS).contains(&h),
+                    "--harmonics {h}: must lie in 1..={}",
+                    stallflutter::analysis::aft::MAX_HARMONICS
+                );
                 settings.harmonics = h;
             }
             // Bad input (a key the case does not have, a value it refuses) writes nothing.

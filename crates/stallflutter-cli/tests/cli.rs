@@ -398,6 +398,12 @@ fn map_json_meets_the_flutter_command_and_rejects_bad_input() {
             vec!["--range", "0:1", "--method", "aft", "--harmonics", "0"],
             "--harmonics",
         ),
+        // A reported defect: 100 harmonics ran for over ten minutes in 3.7 GB (a dense
+        // Jacobian of 12 463² entries) instead of being refused as `hb` refuses it.
+        (
+            vec!["--range", "0:1", "--method", "aft", "--harmonics", "100"],
+            "--harmonics 100: must lie in 1..=32",
+        ),
     ] {
         let mut all = vec!["map", "--param", "environment.root_angle_deg"];
         all.extend(args);

@@ -451,8 +451,12 @@ impl Analysis {
 
 fn check_harmonics(a: &HbArgs) -> Result<(), SettingError> {
     match (a.method, a.harmonics) {
-        (HbMethod::Aft, Some(h)) if !(1..=32).contains(&h) => {
-            return Err(setting_error("harmonics", h, "must lie in 1..=32"));
+        (HbMethod::Aft, Some(h)) if !(1..=aft::MAX_HARMONICS).contains(&h) => {
+            return Err(setting_error(
+                "harmonics",
+                h,
+                &format!("must lie in 1..={}", aft::MAX_HARMONICS),
+            ));
         }
         (HbMethod::Classical, Some(h)) => {
             return Err(setting_error(

@@ -560,3 +560,18 @@ fn aft_fold_is_refined_past_a_pair_of_close_folds() {
     assert!((refined - fine).abs() < 1e-6);
     assert!(unrefined - fine > 1e-4);
 }
+
+/// A reported defect: `map --method aft --harmonics 100` built a dense Jacobian of 12 463²
+/// entries and ran for over ten minutes; the balance refuses H > 32 before any work.
+#[test]
+fn too_many_harmonics_are_refused() {
+    let s = AftSettings {
+        harmonics: 100,
+        ..AftSettings::default()
+    };
+    let err = aft::aft_branch(&Wing::new(&Case::tang_dowell()).unwrap(), &s).unwrap_err();
+    assert!(
+        matches!(&err, AftError::Settings(m) if m.contains("harmonics 100")),
+        "{err}"
+    );
+}

@@ -52,6 +52,11 @@ use std::sync::Arc;
 /// hardly moves must not get a near-zero scale, which would make its equation dominate).
 const SCALE_FLOOR: f64 = 1e-2;
 
+/// Most harmonics of the balance: its Jacobian is dense, (n(2H + 1) + 1)² entries for n
+/// states (about 1.6e8 at H = 100 on the 62-state wing), so a larger H is refused rather
+/// than left to run for many minutes.
+pub const MAX_HARMONICS: usize = 32;
+
 /// The wing's time-domain model A ẏ = f(y; U) of spec §5 as an [`HbSystem`] with p = U, in
 /// the row-scaled explicit form W ẏ = W A⁻¹ f(y) (module docs).
 #[derive(Debug, Clone)]
@@ -597,8 +602,11 @@ fn validate(case: &Case, settings: &AftSettings) -> Result<(), AftError> {
     if !(lo > 0.0 && hi > lo && hi.is_finite()) {
         return bad(format!("speed range [{lo}, {hi}] m/s: need 0 < lo < hi"));
     }
-    if settings.harmonics == 0 {
-        return bad("need at least one harmonic".into());
+    if !(1..=MAX_HARMONICS).contains(&settings.harmonics) {
+        return bad(format!(
+            "harmonics {}: must lie in 1..={MAX_HARMONICS}",
+            settings.harmonics
+        ));
     }
     if let Some(step) = settings.flutter_step.filter(|&s| !(s > 0.0 && s < hi)) {
         return bad(format!("flutter step {step} m/s must be in (0, {hi})"));

@@ -494,6 +494,15 @@ fn check_settings(settings: &MapSettings) -> Result<(), MapError> {
     if settings.sweep_points < 2 {
         return Err(MapError::Settings("sweep_points must be at least 2".into()));
     }
+    let h = settings.harmonics;
+    if settings.method == lco::Method::Aft
+        && !(1..=crate::analysis::aft::MAX_HARMONICS).contains(&h)
+    {
+        return Err(MapError::Settings(format!(
+            "harmonics {h}: must lie in 1..={}",
+            crate::analysis::aft::MAX_HARMONICS
+        )));
+    }
     Ok(())
 }
 
