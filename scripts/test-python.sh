@@ -14,8 +14,11 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/python" -m pip install --quiet --upgrade "pip>=23"
 "$venv/bin/python" -m pip install --quiet "$root/python[study,plot,xarray]" pytest==9.2.0
-# The CLI binary the tests compare against (same sources, release build).
-cargo build --release --quiet -p stallflutter-cli --manifest-path "$root/Cargo.toml"
+# The CLI binary the tests compare against (same sources, release build). Built by the same
+# invocation as the Rust tests', so that after `cargo test --release --workspace` it is already
+# up to date (`cargo build -p stallflutter-cli` resolves fewer features, without the
+# dev-dependencies', and would build the library a second time).
+cargo test --release --workspace --no-run --quiet --manifest-path "$root/Cargo.toml"
 export STALLFLUTTER_BIN="$root/target/release/stallflutter"
 cd "$root"
 # Headless plots (the tests draw with matplotlib and read the drawn data back).
