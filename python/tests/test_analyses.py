@@ -149,3 +149,16 @@ def test_settings_left_out_are_the_cli_defaults():
         shown = value if isinstance(value, str) else f"{value:g}"
         assert f"[default: {shown}]" in " ".join(block.split()), (flag, block)
 
+
+
+def test_a_station_table_wing_equals_cli_and_gives_its_own_modes():
+    """The built-in non-uniform example (a station table and a point mass, issue 20) through
+    the Python API: the same JSON as the CLI, and its table is what the case holds."""
+    case = sf.Case.builtin("stepped-spar")
+    r = sf.modes(case)
+    assert r.to_dict() == cli_json("--case", "stepped-spar", "modes")
+    f = sf.flutter(case)
+    assert f.to_dict() == cli_json("--case", "stepped-spar", "flutter")
+    assert f.flutter_speed_m_s is not None and f.flutter_speed_m_s > 0
+    text = case.to_toml()
+    assert "[[wing.stations]]" in text and "[[point_masses]]" in text

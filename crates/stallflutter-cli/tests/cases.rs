@@ -87,8 +87,8 @@ fn modes_on_every_case_match_the_exact_first_flap_frequency() {
             // (β₁l)² √(EI/(m l⁴)) / 2π.
             "goland" | "hale" => {
                 let c = stallflutter::case::load(Some(case), &["wing.cg_offset=0".into()]).unwrap();
-                let w = &c.wing;
-                BETA1_L.powi(2) * (w.ei_flap / (w.mass_per_length * w.span.powi(4))).sqrt()
+                let w = c.wing.sections().station_at(0.0);
+                BETA1_L.powi(2) * (w.ei_flap / (w.mass_per_length * c.wing.span.powi(4))).sqrt()
                     / (2.0 * std::f64::consts::PI)
             }
             // The exact clamped-free beam with the tip body's mass (docs/validation.md).

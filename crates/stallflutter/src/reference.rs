@@ -187,6 +187,10 @@ const CASE_REFERENCES: &[(&str, &str)] = &[
         include_str!("../../../data/reference/goland.toml"),
     ),
     ("hale", include_str!("../../../data/reference/hale.toml")),
+    (
+        "stepped-spar",
+        include_str!("../../../data/reference/stepped_spar.toml"),
+    ),
 ];
 
 /// The conditions a published value holds for: a value is compared only with a case at the

@@ -17,9 +17,9 @@ fn builtin_case_has_the_spec_section_2_values() {
     let c = Case::tang_dowell();
     // Spec §2, values from Ref. 5.
     assert_eq!(c.wing.span, 0.4508);
-    assert_eq!(c.wing.chord, 0.0508);
-    assert_eq!(c.wing.mass_per_length, 0.2351);
-    assert_eq!(c.wing.gj, 0.9539);
+    assert_eq!(c.wing.chord, Some(0.0508));
+    assert_eq!(c.wing.mass_per_length, Some(0.2351));
+    assert_eq!(c.wing.gj, Some(0.9539));
     let t = c.tip_body.as_ref().unwrap();
     assert_eq!(t.mass, 0.0417);
     assert_eq!((c.modes.chord, c.modes.flap, c.modes.torsion), (1, 4, 1));

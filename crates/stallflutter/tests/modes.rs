@@ -75,8 +75,8 @@ fn bare_cantilever_frequencies_are_exact() {
     assert!(case.tip_body.is_none());
     let s = Structure::new(&case).unwrap();
     let modes = natural_modes(&s, &vec![0.0; s.n_coords()]).unwrap();
-    let w = &case.wing;
-    let l = w.span;
+    let w = case.wing.sections().station_at(0.0);
+    let l = case.wing.span;
     let beam = |ei: f64, j: usize| {
         beam_root(j).powi(2) * (ei / (w.mass_per_length * l.powi(4))).sqrt() / (2.0 * PI)
     };
@@ -123,9 +123,9 @@ fn tip_mass_determinant(x: f64, mu: f64, jr: f64) -> f64 {
 fn flap_frequency_with_tip_body_converges_from_above_to_the_exact_value() {
     seq();
     let case = Case::tang_dowell();
-    let w = &case.wing;
+    let w = case.wing.sections().station_at(0.0);
     let t = case.tip_body.as_ref().unwrap();
-    let l = w.span;
+    let l = case.wing.span;
     let (mu, jr) = (
         t.mass / (w.mass_per_length * l),
         t.roll_inertia / (w.mass_per_length * l.powi(3)),
@@ -167,9 +167,9 @@ fn flap_frequency_with_tip_body_converges_from_above_to_the_exact_value() {
 fn torsion_frequency_with_tip_inertia_converges_from_above_to_the_exact_value() {
     seq();
     let case = Case::tang_dowell();
-    let w = &case.wing;
+    let w = case.wing.sections().station_at(0.0);
     let t = case.tip_body.as_ref().unwrap();
-    let l = w.span;
+    let l = case.wing.span;
     // −GJφ″ = ω²Iφ, φ(0) = 0, GJφ′(l) = ω²J_pitch φ(l): φ = sin ky with x = kl solving
     // x tan x = I l / J_pitch.
     let ratio = w.torsional_inertia * l / t.pitch_inertia;
@@ -220,7 +220,7 @@ fn modal_damping_gives_each_undeformed_mode_its_ratio() {
     case.structure.nonlinearity = Nonlinearity::Linear;
     case.modes.torsion = 3;
     // c.g. offsets couple flap and torsion, so the classification by strain energy matters.
-    case.wing.cg_offset = 0.05;
+    case.wing.cg_offset = Some(0.05);
     case.tip_body.as_mut().unwrap().cg_offset = 0.003;
     let s = Structure::new(&case).unwrap();
     let n = s.n_coords();
@@ -274,10 +274,10 @@ fn linear_gravity_sag_matches_the_cantilever_formula() {
         let s = Structure::new(&case).unwrap();
         let x = gravity_equilibrium(&s, &ModesSettings::default()).unwrap();
         let tip = tip_deflection(&s, &x);
-        let w = &case.wing;
+        let w = case.wing.sections().station_at(0.0);
         let t = case.tip_body.as_ref().unwrap();
         let g = case.environment.gravity;
-        let l = w.span;
+        let l = case.wing.span;
         let ei = if chordwise { w.ei_chord } else { w.ei_flap };
         // Uniform load q = m g plus the tip weight M_t g on a cantilever.
         let exact = (w.mass_per_length * g * l.powi(4) / 8.0 + t.mass * g * l.powi(3) / 3.0) / ei;
@@ -331,8 +331,8 @@ fn gravity_twist_matches_perturbation_theory() {
         let sq = Structure::new(&quad).unwrap();
         let xl = gravity_equilibrium(&sl, &settings).unwrap();
         let xq = gravity_equilibrium(&sq, &settings).unwrap();
-        let w = &lin.wing;
-        let l = w.span;
+        let w = lin.wing.sections().station_at(0.0);
+        let l = lin.wing.span;
         let dei = w.ei_chord - w.ei_flap;
         (0..3)
             .map(|a| {

@@ -160,14 +160,14 @@ fn torsion_shapes_are_the_clamped_free_string_modes() {
 fn matrices_match_their_closed_forms() {
     seq();
     let mut c = case_with(Nonlinearity::Linear, 3, 5, 4);
-    c.wing.cg_offset = 0.04;
+    c.wing.cg_offset = Some(0.04);
     c.environment.root_angle_deg = 30.0;
     let tb = c.tip_body.as_mut().unwrap();
     tb.cg_offset = 0.004;
     let s = Structure::new(&c).unwrap();
-    let w = &c.wing;
+    let w = c.wing.sections().station_at(0.0);
     let t = c.tip_body.as_ref().unwrap();
-    let l = w.span;
+    let l = c.wing.span;
     let d = w.cg_offset * w.chord;
     let g = c.environment.gravity;
     let th = c.root_angle();
@@ -233,13 +233,13 @@ fn matrices_match_their_closed_forms() {
         let sigma = (bl.cosh() + bl.cos()) / (bl.sinh() + bl.sin());
         let weight = g * (w.mass_per_length * 2.0 * sigma / bi + t.mass * pi[0]);
         assert!(rel(
-            s.gravity_force[s.w_index(i)],
+            s.external_force[s.w_index(i)],
             -th.cos() * weight,
             g * mscale * 2.0
         ));
         if i < 3 {
             assert!(rel(
-                s.gravity_force[s.v_index(i)],
+                s.external_force[s.v_index(i)],
                 -th.sin() * weight,
                 g * mscale * 2.0
             ));
@@ -267,7 +267,7 @@ fn matrices_match_their_closed_forms() {
         }
         // ∫Θ_a dy = 1/k_a.
         let fphi = g * th.cos() * (w.mass_per_length * d / ka + t.mass * t.cg_offset * ta);
-        assert!(rel(s.gravity_force[s.phi_index(a)], fphi, g * mscale * d));
+        assert!(rel(s.external_force[s.phi_index(a)], fphi, g * mscale * d));
     }
 }
 
@@ -425,8 +425,8 @@ fn truncated_energies_have_the_claimed_order() {
     for (nl, order) in levels {
         let c = case_with(nl, 2, 3, 2);
         let s = Structure::new(&c).unwrap();
-        let w = &c.wing;
-        let l = w.span;
+        let w = c.wing.sections().station_at(0.0);
+        let l = c.wing.span;
         // A large state (φ ≈ 0.7 rad at ε = 1), scaled down to where the leading term rules.
         let x0: Vec<f64> = generic_state(&s).iter().map(|v| 12.0 * v).collect();
         let exact = |x: &[f64]| {
@@ -514,7 +514,7 @@ fn unsupported_inputs_are_typed_errors() {
         other => panic!("expected an error, got {other:?}"),
     }
     let mut c = Case::tang_dowell();
-    c.wing.gj = -1.0;
+    c.wing.gj = Some(-1.0);
     assert!(
         matches!(Structure::new(&c), Err(StructureError::Invalid { key, .. }) if key == "wing.gj")
     );

@@ -295,8 +295,8 @@ impl AeroParams {
     /// If the case's `aero.stall.polar` or its Peters lag (`aero.inflow_states`) is invalid
     /// (validation reports either with its key).
     pub fn new(case: &Case) -> Self {
-        let chord = case.wing.chord;
-        let e_q = (case.wing.elastic_axis - 0.25) * chord;
+        let chord = case.wing.aero_chord();
+        let e_q = (case.wing.aero_elastic_axis() - 0.25) * chord;
         let s = &case.aero.stall;
         let stall_on = s.model == StallModel::Onera;
         let polar = (stall_on && !s.polar.is_empty()).then(|| {

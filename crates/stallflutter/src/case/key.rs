@@ -242,14 +242,14 @@ fn number_mut<'a>(c: &'a mut Case, key: &str) -> Option<&'a mut f64> {
     let w = &mut c.wing;
     Some(match key {
         "wing.span" => &mut w.span,
-        "wing.chord" => &mut w.chord,
-        "wing.elastic_axis" => &mut w.elastic_axis,
-        "wing.cg_offset" => &mut w.cg_offset,
-        "wing.mass_per_length" => &mut w.mass_per_length,
-        "wing.torsional_inertia" => &mut w.torsional_inertia,
-        "wing.ei_flap" => &mut w.ei_flap,
-        "wing.ei_chord" => &mut w.ei_chord,
-        "wing.gj" => &mut w.gj,
+        "wing.chord" => w.chord.as_mut()?,
+        "wing.elastic_axis" => w.elastic_axis.as_mut()?,
+        "wing.cg_offset" => w.cg_offset.as_mut()?,
+        "wing.mass_per_length" => w.mass_per_length.as_mut()?,
+        "wing.torsional_inertia" => w.torsional_inertia.as_mut()?,
+        "wing.ei_flap" => w.ei_flap.as_mut()?,
+        "wing.ei_chord" => w.ei_chord.as_mut()?,
+        "wing.gj" => w.gj.as_mut()?,
         k if k.starts_with("tip_body.") => {
             let t = c.tip_body.as_mut()?;
             match k {

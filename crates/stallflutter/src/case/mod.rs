@@ -15,6 +15,7 @@ mod key;
 mod lag;
 pub mod polar;
 mod resolve;
+pub mod stations;
 mod validate;
 pub use key::{value_of, Key, KeyKind};
 use lag::validate_lag;
@@ -22,6 +23,7 @@ pub use lag::{AttachedLag, DEFAULT_INFLOW_STATES, LAG_STATES_REASON, MAX_LAG_STA
 pub(crate) use resolve::read_case_file;
 use resolve::*;
 pub use resolve::{load, resolve, resolve_str};
+pub use stations::{Section, Sections, Station};
 use validate::*;
 pub use validate::{numbers, stall_angle_moves, validate, KeyRange, RANGES};
 
@@ -36,6 +38,9 @@ pub const TANG_DOWELL_MECHANISM_TOML: &str = include_str!("../../cases/tang-dowe
 pub const GOLAND_TOML: &str = include_str!("../../../../examples/goland.toml");
 /// The HALE wing of Patil, Hodges & Cesnik (J. Aircraft 38(1), 2001), wing alone.
 pub const HALE_TOML: &str = include_str!("../../cases/hale.toml");
+/// A stepped-spar wind-tunnel wing: the built-in non-uniform example (a station table and a
+/// point mass, spec §3.5).
+pub const STEPPED_SPAR_TOML: &str = include_str!("../../cases/stepped-spar.toml");
 
 /// Largest number of modes per direction that the basis is tested for.
 pub const MAX_MODES: usize = 12;
@@ -56,9 +61,15 @@ pub struct Case {
     pub note: Option<String>,
     /// The beam: geometry, mass and stiffness (spec §3).
     pub wing: Wing,
-    /// A tip body (the Tang–Dowell slender body), if any.
+    /// A tip body (the Tang–Dowell slender body), if any: a point mass at y = span.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tip_body: Option<TipBody>,
+    /// Point masses along the span (spec §3.5).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub point_masses: Vec<PointMass>,
+    /// Static loads (spec §3.5): they act in every analysis about a static state.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub loads: Vec<Load>,
     /// Modal structural damping.
     pub damping: Damping,
     /// Numbers of Galerkin modes per direction.
@@ -94,28 +105,118 @@ pub struct Analysis {
     pub hb_speeds: Option<[f64; 2]>,
 }
 
-/// The uniform cantilever beam (spec §3).
+/// The cantilever beam (spec §3): uniform (the section keys) or a station table (spec §3.5).
+///
+/// Exactly one of the two: the eight section keys, or `stations` (a resolved case holds the
+/// rows of a `stations_file` inline, [`stations`]). [`Wing::sections`] gives the properties
+/// along the span either way.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Wing {
     /// Span l (m).
     pub span: f64,
-    /// Chord c (m).
-    pub chord: f64,
-    /// Elastic-axis position x_ea from the leading edge, chord fraction.
-    pub elastic_axis: f64,
-    /// Section c.g. aft of the EA, chord fraction (x_cg − x_ea).
+    /// Chord c (m) of a uniform wing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chord: Option<f64>,
+    /// Elastic-axis position x_ea from the leading edge, chord fraction, of a uniform wing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elastic_axis: Option<f64>,
+    /// Section c.g. aft of the EA, chord fraction (x_cg − x_ea), of a uniform wing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cg_offset: Option<f64>,
+    /// Mass per unit length m (kg/m) of a uniform wing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_per_length: Option<f64>,
+    /// Torsional inertia per unit length about the EA, I_ea (kg·m²/m), of a uniform wing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torsional_inertia: Option<f64>,
+    /// Flapwise bending stiffness EI_w (N·m²) of a uniform wing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ei_flap: Option<f64>,
+    /// Chordwise bending stiffness EI_v (N·m²) of a uniform wing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ei_chord: Option<f64>,
+    /// Torsional stiffness GJ (N·m²) of a uniform wing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gj: Option<f64>,
+    /// The station table of a non-uniform wing, root to tip: linear between rows, a step is
+    /// two rows at one y (spec §3.5).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stations: Vec<Station>,
+}
+
+impl Wing {
+    /// The section properties along the span (spec §3.5): the station table, or the uniform
+    /// keys as two equal rows.
+    pub fn sections(&self) -> Sections {
+        Sections::of(self)
+    }
+
+    /// The chord the strip aerodynamics take (m, spec §4): the uniform key, or the root row of
+    /// a table ([`crate::Wing::new`] refuses a table whose chord or elastic axis varies).
+    pub fn aero_chord(&self) -> f64 {
+        self.chord
+            .or_else(|| self.stations.first().map(|s| s.chord))
+            .unwrap_or(f64::NAN)
+    }
+
+    /// The elastic axis the strip aerodynamics take (chord fraction; see
+    /// [`Wing::aero_chord`]).
+    pub fn aero_elastic_axis(&self) -> f64 {
+        self.elastic_axis
+            .or_else(|| self.stations.first().map(|s| s.elastic_axis))
+            .unwrap_or(f64::NAN)
+    }
+}
+
+/// A point mass on the elastic axis (spec §3.5): the meanings of [`TipBody`], anywhere along
+/// the span.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointMass {
+    /// Spanwise station (m from the root).
+    pub y: f64,
+    /// Mass (kg).
+    pub mass: f64,
+    /// c.g. offset aft of the EA (m).
+    #[serde(default)]
     pub cg_offset: f64,
-    /// Mass per unit length m (kg/m).
-    pub mass_per_length: f64,
-    /// Torsional inertia per unit length about the EA, I_ea (kg·m²/m).
-    pub torsional_inertia: f64,
-    /// Flapwise bending stiffness EI_w (N·m²).
-    pub ei_flap: f64,
-    /// Chordwise bending stiffness EI_v (N·m²).
-    pub ei_chord: f64,
-    /// Torsional stiffness GJ (N·m²).
-    pub gj: f64,
+    /// Inertia about the spanwise axis through the c.g. (kg·m²): torsion.
+    #[serde(default)]
+    pub pitch_inertia: f64,
+    /// Inertia about the chordwise axis (kg·m²): flap slope.
+    #[serde(default)]
+    pub roll_inertia: f64,
+    /// Inertia about the vertical axis (kg·m²): chordwise slope.
+    #[serde(default)]
+    pub yaw_inertia: f64,
+}
+
+/// A static load at a span station (spec §3.5): forces along w and v, moments about the span
+/// (twist), chordwise (flap bending) and vertical (chord bending) axes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Load {
+    /// Spanwise station (m from the root).
+    pub y: f64,
+    /// Force along w, up (N).
+    #[serde(default)]
+    pub flap_force: f64,
+    /// Force along v, towards the leading edge (N).
+    #[serde(default)]
+    pub chord_force: f64,
+    /// Moment about the span axis, nose up (N·m).
+    #[serde(default)]
+    pub twist_moment: f64,
+    /// Moment bending the beam in the flap plane, tip up positive (N·m).
+    #[serde(default)]
+    pub flap_moment: f64,
+    /// Moment bending the beam in the chord plane, tip towards the leading edge positive (N·m).
+    #[serde(default)]
+    pub chord_moment: f64,
+    /// The load turns with the section's twist (a follower load); default a dead load.
+    #[serde(default)]
+    pub follower: bool,
 }
 
 /// A rigid body at the tip (spec §3.2).
@@ -406,8 +507,12 @@ impl Stall {
 const POLAR_KEY: &str = "aero.stall.polar";
 const POLAR_FILE_KEY: &str = "aero.stall.polar_file";
 const POLAR_TOLERANCE_KEY: &str = "aero.stall.polar_tolerance";
-const OPTIONAL_KEYS: [&str; 9] = [
+const OPTIONAL_KEYS: [&str; 13] = [
     "note",
+    "wing.stations",
+    "wing.stations_file",
+    "point_masses",
+    "loads",
     "aero.lag",
     "aero.inflow_states",
     POLAR_KEY,
@@ -458,7 +563,10 @@ impl Case {
     /// published curves describe that wing, so they are drawn beside results only then.
     pub fn is_tang_dowell_wing(&self) -> bool {
         let td = Case::tang_dowell();
-        self.wing == td.wing && self.tip_body == td.tip_body
+        self.wing == td.wing
+            && self.tip_body == td.tip_body
+            && self.point_masses == td.point_masses
+            && self.loads == td.loads
     }
 
     /// The root angle θ0 (rad).
@@ -576,13 +684,14 @@ impl CaseError {
 }
 
 /// Names of the built-in cases, with their TOML.
-pub fn builtin_cases() -> [(&'static str, &'static str); 5] {
+pub fn builtin_cases() -> [(&'static str, &'static str); 6] {
     [
         ("tang-dowell", TANG_DOWELL_TOML),
         ("tang-dowell-reference", TANG_DOWELL_REFERENCE_TOML),
         ("tang-dowell-mechanism", TANG_DOWELL_MECHANISM_TOML),
         ("goland", GOLAND_TOML),
         ("hale", HALE_TOML),
+        ("stepped-spar", STEPPED_SPAR_TOML),
     ]
 }
 

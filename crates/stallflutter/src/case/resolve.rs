@@ -94,6 +94,14 @@ pub(super) fn schema() -> toml::Table {
             Value::Integer(DEFAULT_INFLOW_STATES as i64),
         );
     }
+    // The station table (spec §3.5), point masses and static loads: arrays of tables whose
+    // rows check_keys checks against ROW_FIELDS.
+    if let Some(wing) = t.get_mut("wing").and_then(|w| w.as_table_mut()) {
+        wing.insert("stations".into(), Value::Array(Vec::new()));
+        wing.insert("stations_file".into(), Value::String(String::new()));
+    }
+    t.insert("point_masses".into(), Value::Array(Vec::new()));
+    t.insert("loads".into(), Value::Array(Vec::new()));
     // The optional polar keys, with values of their types.
     if let Some(Value::Table(stall)) = t
         .get_mut("aero")
@@ -314,6 +322,14 @@ pub(super) fn document(
             let mut doc = document(schema, &name, base_text, depth + 1)?;
             // The name is never inherited: a case that changes a built-in is not that built-in.
             doc.remove("name");
+            // A station table replaces the base's uniform section (the two together are an
+            // error only within one document).
+            if user_gives_table(&user) {
+                strip_uniform_section(&mut doc);
+                strip_table(&mut doc);
+            } else if user_gives_uniform_section(&user) {
+                strip_table(&mut doc);
+            }
             merge(&mut doc, &user);
             // A section the base lacks (a tip body on a wing without one) must be complete.
             check_complete(schema, &doc, "", origin)?;
@@ -324,6 +340,112 @@ pub(super) fn document(
             Ok(user)
         }
     }
+}
+
+/// Whether a document's `[wing]` gives a station table (rows or a file).
+pub(super) fn user_gives_table(doc: &toml::Table) -> bool {
+    doc.get("wing")
+        .and_then(Value::as_table)
+        .is_some_and(|w| w.contains_key("stations") || w.contains_key("stations_file"))
+}
+
+/// Whether a document's `[wing]` gives any uniform section key.
+fn user_gives_uniform_section(doc: &toml::Table) -> bool {
+    doc.get("wing")
+        .and_then(Value::as_table)
+        .is_some_and(|w| stations::SECTION_KEYS.iter().any(|k| w.contains_key(*k)))
+}
+
+/// Remove the uniform section keys of `[wing]` (a station table replaces them).
+pub(super) fn strip_uniform_section(doc: &mut toml::Table) {
+    if let Some(w) = doc.get_mut("wing").and_then(Value::as_table_mut) {
+        for k in stations::SECTION_KEYS {
+            w.remove(k);
+        }
+    }
+}
+
+/// Remove the station table of `[wing]` (uniform section keys replace it).
+fn strip_table(doc: &mut toml::Table) {
+    if let Some(w) = doc.get_mut("wing").and_then(Value::as_table_mut) {
+        w.remove("stations");
+        w.remove("stations_file");
+    }
+}
+
+/// Replace `wing.stations_file` by the rows it holds (`wing.stations`), so that the resolved
+/// case is self-contained; returns where the rows came from. A relative path is taken from
+/// `base` (the case file's folder; the current folder for `--set`). `exclusive`: a document
+/// giving both keys is an error (an override of one replaces the other instead).
+pub(super) fn expand_stations_file(
+    doc: &mut toml::Table,
+    base: &Path,
+    exclusive: bool,
+) -> Result<Option<stations::StationSource>, CaseError> {
+    use stations::{STATIONS_FILE_KEY, STATIONS_KEY};
+    let Some(wing) = doc.get_mut("wing").and_then(Value::as_table_mut) else {
+        return Ok(None);
+    };
+    let Some(file) = wing.remove("stations_file") else {
+        return Ok(None);
+    };
+    let Value::String(file) = file else {
+        return Err(CaseError::WrongType {
+            key: STATIONS_FILE_KEY.into(),
+            expected: "a string".into(),
+            value: file.to_string(),
+        });
+    };
+    let shown = format!("\"{file}\"");
+    if file.trim().is_empty() {
+        return Err(invalid(STATIONS_FILE_KEY, shown, "must name a file"));
+    }
+    if exclusive && wing.contains_key("stations") {
+        return Err(invalid(
+            STATIONS_FILE_KEY,
+            shown,
+            &format!(
+                "the case also gives {STATIONS_KEY} rows: give one of stations and stations_file"
+            ),
+        ));
+    }
+    let path = base.join(&file);
+    let text = read_limited(&path, "a station file").map_err(|e| {
+        let reason = match e {
+            CaseError::Io { path, reason } => format!("cannot read `{path}`: {reason}"),
+            other => other.to_string(),
+        };
+        invalid(STATIONS_FILE_KEY, &shown, &reason)
+    })?;
+    let table = stations::read_csv(&text).map_err(|e| {
+        let reason = format!(
+            "station CSV (header {}) `{}`: {e}",
+            stations::STATION_COLUMNS.join(","),
+            path.display()
+        );
+        invalid(STATIONS_FILE_KEY, &shown, &reason)
+    })?;
+    let rows = table
+        .rows
+        .iter()
+        .map(|r| {
+            let mut t = toml::Table::new();
+            for (name, v) in stations::STATION_COLUMNS
+                .iter()
+                .chain(stations::OPTIONAL_COLUMNS.iter())
+                .zip(r.values())
+            {
+                t.insert((*name).into(), Value::Float(v));
+            }
+            Value::Table(t)
+        })
+        .collect();
+    wing.insert("stations".into(), Value::Array(rows));
+    Ok(Some(stations::StationSource {
+        shown,
+        path: path.display().to_string(),
+        table,
+    }))
 }
 
 /// Every key of `schema` must be in `doc` (a case file that extends nothing is complete). The
@@ -338,10 +460,15 @@ pub(super) fn check_complete(
     for (k, reference) in schema {
         let key = join(prefix, k);
         // The speed ranges are optional, each of them.
+        // A wing given as a station table has no uniform section keys.
+        let table_wing = prefix == "wing"
+            && (doc.contains_key("stations") || doc.contains_key("stations_file"))
+            && stations::SECTION_KEYS.contains(&k.as_str());
         if key == "name"
             || key == "analysis"
             || OPTIONAL_KEYS.contains(&key.as_str())
             || (key == "tip_body" && !doc.contains_key(k))
+            || table_wing
         {
             continue;
         }
@@ -387,7 +514,27 @@ pub(super) fn resolve_named(
     // A polar file named in the case file is found beside it.
     let folder = Path::new(origin).parent().unwrap_or(Path::new(""));
     let mut source = expand_polar_file(&mut doc, folder, true)?;
+    let mut station_source = expand_stations_file(&mut doc, folder, true)?;
     for text in overrides {
+        let key = override_key(text);
+        // One form of the section replaces the other (`--set wing.stations_file=w.csv` on a
+        // uniform wing); within one document the two together are an error.
+        if key == "wing.stations" || key == "wing.stations_file" {
+            strip_uniform_section(&mut doc);
+            strip_table(&mut doc);
+            station_source = None;
+        } else if key
+            .strip_prefix("wing.")
+            .is_some_and(|k| stations::SECTION_KEYS.contains(&k))
+            && user_gives_table(&doc)
+        {
+            return Err(CaseError::BadOverride {
+                text: text.clone(),
+                key: key.to_string(),
+                reason: "the wing is given as a station table: change its rows (wing.stations_file or wing.stations), not a uniform section key"
+                    .into(),
+            });
+        }
         apply_override(&schema, &mut doc, text)?;
         if override_key(text) == POLAR_KEY {
             // The rows are the override's now, not the file's.
@@ -397,8 +544,11 @@ pub(super) fn resolve_named(
     if let Some(s) = expand_polar_file(&mut doc, Path::new(""), false)? {
         source = Some(s);
     }
+    if let Some(s) = expand_stations_file(&mut doc, Path::new(""), false)? {
+        station_source = Some(s);
+    }
     check_polar_rows(&doc)?;
-    finish(&schema, doc, source.as_ref())
+    finish(&schema, doc, source.as_ref(), station_source.as_ref())
 }
 
 /// Resolve `user` = (origin, TOML text) (None: the built-in `tang-dowell`) with overrides. The
@@ -415,6 +565,7 @@ pub(super) fn finish(
     schema: &toml::Table,
     mut doc: toml::Table,
     polar_source: Option<&PolarSource>,
+    station_source: Option<&stations::StationSource>,
 ) -> Result<Case, CaseError> {
     coerce_numbers(schema, &mut doc);
     check_keys(schema, &doc, "")?;
@@ -424,7 +575,7 @@ pub(super) fn finish(
             reason: e.message().to_string(),
         }
     })?;
-    validate_from(&case, polar_source)?;
+    validate_from(&case, polar_source, station_source)?;
     Ok(case)
 }
 
@@ -518,6 +669,10 @@ pub(super) fn check_keys(
                 key,
             });
         }
+        if let Some((_, fields)) = ROW_FIELDS.iter().find(|(k, _)| *k == key) {
+            check_table_rows(&key, v, fields)?;
+            continue;
+        }
         match (reference, v) {
             (Value::Array(_), Value::Array(rows)) if key == POLAR_KEY => {
                 for (i, row) in rows.iter().enumerate() {
@@ -575,6 +730,104 @@ pub(super) fn check_keys(
     Ok(())
 }
 
+/// A field of a row of a table array: its name, whether a row must give it, and whether it is
+/// a switch (true/false) rather than a number.
+type RowField = (&'static str, bool, bool);
+
+/// The table arrays of a case and their rows' fields (spec §3.5).
+pub(super) const ROW_FIELDS: &[(&str, &[RowField])] = &[
+    (
+        "wing.stations",
+        &[
+            ("y", true, false),
+            ("chord", true, false),
+            ("elastic_axis", true, false),
+            ("cg_offset", true, false),
+            ("mass_per_length", true, false),
+            ("torsional_inertia", true, false),
+            ("ei_flap", true, false),
+            ("ei_chord", true, false),
+            ("gj", true, false),
+            ("twist_deg", false, false),
+            ("lift_factor", false, false),
+        ],
+    ),
+    (
+        "point_masses",
+        &[
+            ("y", true, false),
+            ("mass", true, false),
+            ("cg_offset", false, false),
+            ("pitch_inertia", false, false),
+            ("roll_inertia", false, false),
+            ("yaw_inertia", false, false),
+        ],
+    ),
+    (
+        "loads",
+        &[
+            ("y", true, false),
+            ("flap_force", false, false),
+            ("chord_force", false, false),
+            ("twist_moment", false, false),
+            ("flap_moment", false, false),
+            ("chord_moment", false, false),
+            ("follower", false, true),
+        ],
+    ),
+];
+
+/// Each row of the table array `key` a table of known fields of the right types, with the
+/// required ones.
+fn check_table_rows(key: &str, v: &Value, fields: &[RowField]) -> Result<(), CaseError> {
+    let names = || fields.iter().map(|f| f.0).collect::<Vec<_>>().join(", ");
+    let Value::Array(rows) = v else {
+        return Err(CaseError::WrongType {
+            key: key.into(),
+            expected: format!("an array of tables (`[[{key}]]` rows with {})", names()),
+            value: format!("{} ({})", v, type_name(v)),
+        });
+    };
+    for (i, row) in rows.iter().enumerate() {
+        let at = format!("{key}[{}]", i + 1);
+        let Value::Table(t) = row else {
+            return Err(CaseError::WrongType {
+                key: at,
+                expected: format!("a table (a `[[{key}]]` row with {})", names()),
+                value: format!("{} ({})", row, type_name(row)),
+            });
+        };
+        for (name, value) in t {
+            let Some(&(_, _, switch)) = fields.iter().find(|f| f.0 == name) else {
+                return Err(CaseError::UnknownKey {
+                    key: format!("{at}.{name}"),
+                    hint: format!(" (known keys in a row of {key}: {})", names()),
+                });
+            };
+            let ok = if switch {
+                value.is_bool()
+            } else {
+                value.is_float() || value.is_integer()
+            };
+            if !ok {
+                return Err(CaseError::WrongType {
+                    key: format!("{at}.{name}"),
+                    expected: if switch { "true or false" } else { "a number" }.into(),
+                    value: format!("{} ({})", value, type_name(value)),
+                });
+            }
+        }
+        if let Some((name, _, _)) = fields.iter().find(|f| f.1 && !t.contains_key(f.0)) {
+            return Err(invalid(
+                &format!("{at}.{name}"),
+                "(missing)",
+                &format!("every row of {key} gives {name}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Integers where the schema has floats become floats (so `span = 1` is accepted).
 pub(super) fn coerce_numbers(schema: &toml::Table, doc: &mut toml::Table) {
     for (k, v) in doc.iter_mut() {
@@ -587,6 +840,14 @@ pub(super) fn coerce_numbers(schema: &toml::Table, doc: &mut toml::Table) {
                 for x in items.iter_mut() {
                     match x {
                         Value::Integer(i) => *x = Value::Float(*i as f64),
+                        // The rows of a table array (stations, point masses, loads).
+                        Value::Table(row) => {
+                            for (_, y) in row.iter_mut() {
+                                if let Value::Integer(i) = y {
+                                    *y = Value::Float(*i as f64);
+                                }
+                            }
+                        }
                         // The rows of a polar.
                         Value::Array(row) => {
                             for y in row.iter_mut() {

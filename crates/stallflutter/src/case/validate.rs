@@ -136,17 +136,22 @@ pub const RANGES: &[KeyRange] = &[
 /// Every number of the case with its key, in the order of [`RANGES`].
 pub fn numbers(c: &Case) -> Vec<(&'static str, f64)> {
     let w = &c.wing;
-    let mut v = vec![
-        ("wing.span", w.span),
-        ("wing.chord", w.chord),
-        ("wing.elastic_axis", w.elastic_axis),
-        ("wing.cg_offset", w.cg_offset),
-        ("wing.mass_per_length", w.mass_per_length),
-        ("wing.torsional_inertia", w.torsional_inertia),
-        ("wing.ei_flap", w.ei_flap),
-        ("wing.ei_chord", w.ei_chord),
-        ("wing.gj", w.gj),
-    ];
+    let mut v = vec![("wing.span", w.span)];
+    // The uniform section keys, where the wing has them (a station table has none).
+    v.extend(
+        [
+            ("wing.chord", w.chord),
+            ("wing.elastic_axis", w.elastic_axis),
+            ("wing.cg_offset", w.cg_offset),
+            ("wing.mass_per_length", w.mass_per_length),
+            ("wing.torsional_inertia", w.torsional_inertia),
+            ("wing.ei_flap", w.ei_flap),
+            ("wing.ei_chord", w.ei_chord),
+            ("wing.gj", w.gj),
+        ]
+        .into_iter()
+        .filter_map(|(k, x)| x.map(|x| (k, x))),
+    );
     if let Some(t) = &c.tip_body {
         v.extend([
             ("tip_body.mass", t.mass),
@@ -252,11 +257,15 @@ pub(super) fn check_range(r: &KeyRange, v: f64) -> Result<(), CaseError> {
 /// Physical sense of every value (spec §8): each number within its documented range
 /// ([`RANGES`]), then the relations between them.
 pub fn validate(c: &Case) -> Result<(), CaseError> {
-    validate_from(c, None)
+    validate_from(c, None, None)
 }
 
 /// [`validate`], with the polar's faults reported against the file its rows came from.
-pub(super) fn validate_from(c: &Case, polar_source: Option<&PolarSource>) -> Result<(), CaseError> {
+pub(super) fn validate_from(
+    c: &Case,
+    polar_source: Option<&PolarSource>,
+    station_source: Option<&stations::StationSource>,
+) -> Result<(), CaseError> {
     if c.name.trim().is_empty() {
         return Err(invalid("name", "\"\"", "must not be empty"));
     }
@@ -268,20 +277,35 @@ pub(super) fn validate_from(c: &Case, polar_source: Option<&PolarSource>) -> Res
         check_range(r, v)?;
     }
     let w = &c.wing;
-    within(
-        "wing.cg_offset",
-        w.cg_offset,
-        -w.elastic_axis,
-        1.0 - w.elastic_axis,
-        "puts the section c.g. outside the chord (it is x_cg − x_ea as a chord fraction)",
-    )?;
-    if w.torsional_inertia <= w.mass_per_length * (w.cg_offset * w.chord).powi(2) {
-        return Err(invalid(
-            "wing.torsional_inertia",
-            w.torsional_inertia,
-            "must exceed m d² (inertia about the EA includes the c.g. offset); the mass matrix would not be positive definite",
-        ));
+    stations::check_exclusive(w)?;
+    if w.stations.is_empty() {
+        let (cg, ea) = (w.cg_offset.unwrap_or(0.0), w.elastic_axis.unwrap_or(0.0));
+        let (chord, m) = (w.chord.unwrap_or(0.0), w.mass_per_length.unwrap_or(0.0));
+        let i_ea = w.torsional_inertia.unwrap_or(0.0);
+        within(
+            "wing.cg_offset",
+            cg,
+            -ea,
+            1.0 - ea,
+            "puts the section c.g. outside the chord (it is x_cg − x_ea as a chord fraction)",
+        )?;
+        if i_ea <= m * (cg * chord).powi(2) {
+            return Err(invalid(
+                "wing.torsional_inertia",
+                i_ea,
+                "must exceed m d² (inertia about the EA includes the c.g. offset); the mass matrix would not be positive definite",
+            ));
+        }
+    } else {
+        stations::check_rows(w.span, &w.stations).map_err(|f| {
+            match station_source.filter(|src| src.table.rows == w.stations) {
+                Some(src) => src.error(&f),
+                None => stations::inline_error(&w.stations, &f),
+            }
+        })?;
     }
+    validate_point_masses(c)?;
+    validate_loads(c)?;
     count("modes.flap", c.modes.flap, MAX_MODES)?;
     count("modes.chord", c.modes.chord, MAX_MODES)?;
     count("modes.torsion", c.modes.torsion, MAX_MODES)?;
@@ -411,6 +435,82 @@ pub(super) fn validate_analysis(a: &Analysis) -> Result<(), CaseError> {
                 format!("[{lo}, {hi}]"),
                 "must be [low, high] with 0 < low < high (m/s)",
             ));
+        }
+    }
+    Ok(())
+}
+
+/// Each point mass on the span, its mass positive, its inertias not negative, all within the
+/// tip body's ranges (docs/reliability.md).
+pub(super) fn validate_point_masses(c: &Case) -> Result<(), CaseError> {
+    let span = c.wing.span;
+    for (i, p) in c.point_masses.iter().enumerate() {
+        let at = |k: &str| format!("point_masses[{}].{k}", i + 1);
+        within(
+            &at("y"),
+            p.y,
+            0.0,
+            span,
+            &format!("must lie on the span, in [0, {}] m", short(span)),
+        )?;
+        for (k, v) in [
+            ("mass", p.mass),
+            ("cg_offset", p.cg_offset),
+            ("pitch_inertia", p.pitch_inertia),
+            ("roll_inertia", p.roll_inertia),
+            ("yaw_inertia", p.yaw_inertia),
+        ] {
+            let r = RANGES
+                .iter()
+                .find(|r| r.key == format!("tip_body.{k}"))
+                .expect("the tip body's keys have ranges");
+            check_range(r, v).map_err(|e| match e {
+                CaseError::Invalid { value, reason, .. } => CaseError::Invalid {
+                    key: at(k),
+                    value,
+                    reason,
+                },
+                other => other,
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// Largest static force (N) and moment (N·m) a load may give: far beyond any wing's, well
+/// inside the numerics.
+pub const MAX_LOAD: f64 = 1e9;
+
+/// Each load on the span, its components finite and bounded by [`MAX_LOAD`].
+pub(super) fn validate_loads(c: &Case) -> Result<(), CaseError> {
+    let span = c.wing.span;
+    for (i, l) in c.loads.iter().enumerate() {
+        let at = |k: &str| format!("loads[{}].{k}", i + 1);
+        within(
+            &at("y"),
+            l.y,
+            0.0,
+            span,
+            &format!("must lie on the span, in [0, {}] m", short(span)),
+        )?;
+        for (k, v, unit) in [
+            ("flap_force", l.flap_force, "N"),
+            ("chord_force", l.chord_force, "N"),
+            ("twist_moment", l.twist_moment, "N·m"),
+            ("flap_moment", l.flap_moment, "N·m"),
+            ("chord_moment", l.chord_moment, "N·m"),
+        ] {
+            within(
+                &at(k),
+                v,
+                -MAX_LOAD,
+                MAX_LOAD,
+                &format!(
+                    "must lie in [-{}, {}] {unit}",
+                    short(MAX_LOAD),
+                    short(MAX_LOAD)
+                ),
+            )?;
         }
     }
     Ok(())

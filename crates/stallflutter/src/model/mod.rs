@@ -26,6 +26,12 @@ pub struct Strip {
     pub y: f64,
     /// Spanwise width of the strip (m).
     pub width: f64,
+    /// The strip's angle at zero deflection: θ0 plus the built-in twist at its centre (rad,
+    /// spec §3.5).
+    pub alpha0: f64,
+    /// The section's factor on the aerodynamic loads at the centre (spec §4.6): the rows
+    /// `lift_load` and `moment_load` include it.
+    pub lift_factor: f64,
     /// Ψ_j(y) for j < max(nv, nw).
     pub psi: Vec<f64>,
     /// Θ_j(y) for j < nφ.
@@ -34,10 +40,10 @@ pub struct Strip {
     pub normal: Vec<f64>,
     /// Row t_i with φ = t_i · X.
     pub twist: Vec<f64>,
-    /// Generalised force per unit lift per unit span (strip rule, spec §4.6): L sin θ0 Ψ_j Δy on
-    /// V, L cos θ0 Ψ_j Δy on W.
+    /// Generalised force per unit lift per unit span (strip rule, spec §4.6): L sin θ0 Ψ_j f Δy
+    /// on V, L cos θ0 Ψ_j f Δy on W (f the lift factor).
     pub lift_load: Vec<f64>,
-    /// Generalised force per unit moment about the EA: Θ_j Δy on Φ.
+    /// Generalised force per unit moment about the EA: Θ_j f Δy on Φ.
     pub moment_load: Vec<f64>,
 }
 
@@ -202,12 +208,20 @@ pub struct Wing {
     chord: f64,
 }
 
+/// The first and last values of column `k` of a station table.
+fn first_last(s: &case::Sections, k: usize) -> (f64, f64) {
+    let r = s.rows();
+    (r[0].values()[k], r[r.len() - 1].values()[k])
+}
+
 /// Whether two cases agree on every input of [`Structure::new`] (the wing, the tip body, the
 /// damping, the modes, the structural nonlinearity, gravity and the root angle): what
 /// [`Wing::rebuilt`] may share. A new input of the structure must be added here.
 fn same_structure(a: &Case, b: &Case) -> bool {
     a.wing == b.wing
         && a.tip_body == b.tip_body
+        && a.point_masses == b.point_masses
+        && a.loads == b.loads
         && a.damping == b.damping
         && a.modes == b.modes
         && a.structure == b.structure
@@ -290,6 +304,26 @@ impl Wing {
 
     /// The strips, the aerodynamic mass and the maps of `case` on its structure.
     fn assemble(case: &Case, structure: Arc<Structure>) -> Result<Arc<Wing>, ModelError> {
+        let sections = case.wing.sections();
+        // The strip aerodynamics take one chord and elastic axis (AeroParams); a table whose
+        // chord or axis varies is refused here rather than run with the root's.
+        for (k, name) in [(1, "chord"), (2, "elastic_axis")] {
+            if !sections.constant(k) {
+                return Err(ModelError::Case(CaseError::Invalid {
+                    key: "wing.stations".into(),
+                    value: format!(
+                        "{name} from {} to {}",
+                        first_last(&sections, k).0,
+                        first_last(&sections, k).1
+                    ),
+                    reason: format!(
+                        "the {name} varies along the span; the strip aerodynamics take one chord \
+                         and elastic axis (spec §4) and the structure alone (Structure::new) \
+                         accepts the variation: give the table a constant {name}"
+                    ),
+                }));
+            }
+        }
         let aero = AeroParams::new(case);
         let l = case.wing.span;
         let ns = case.aero.strips;
@@ -299,27 +333,31 @@ impl Wing {
         let strips: Vec<Strip> = (0..ns)
             .map(|i| {
                 let y = (i as f64 + 0.5) * width;
+                let section = sections.at(y);
+                let f = section.lift_factor;
                 let psi = structure.bending_values(y);
                 let theta = structure.torsion_values(y);
                 let (mut normal, mut twist) = (vec![0.0; n], vec![0.0; n]);
                 let (mut lift_load, mut moment_load) = (vec![0.0; n], vec![0.0; n]);
                 for j in 0..structure.nv {
                     normal[structure.v_index(j)] = sn * psi[j];
-                    lift_load[structure.v_index(j)] = sn * psi[j] * width;
+                    lift_load[structure.v_index(j)] = sn * psi[j] * width * f;
                 }
                 for j in 0..structure.nw {
                     normal[structure.w_index(j)] = cs * psi[j];
-                    lift_load[structure.w_index(j)] = cs * psi[j] * width;
+                    lift_load[structure.w_index(j)] = cs * psi[j] * width * f;
                 }
                 for j in 0..structure.nphi {
                     let k = structure.phi_index(j);
                     normal[k] = aero.e_alpha * cs * theta[j];
                     twist[k] = theta[j];
-                    moment_load[k] = theta[j] * width;
+                    moment_load[k] = theta[j] * width * f;
                 }
                 Strip {
                     y,
                     width,
+                    alpha0: case.root_angle() + section.twist,
+                    lift_factor: f,
                     psi,
                     theta,
                     normal,
@@ -337,7 +375,7 @@ impl Wing {
             aero_mass: Mat::zeros(n, n),
             mass_eff_inv: Mat::zeros(n, n),
             maps: Maps::default(),
-            chord: case.wing.chord,
+            chord: case.wing.aero_chord(),
             structure,
         };
         w.aero_mass = w.assemble_aero_mass();
@@ -464,7 +502,7 @@ impl Wing {
             (vec![0.0; p], vec![0.0; p * 2 * n], vec![0.0; p * 2 * n]);
         let mut phi_dot = vec![0.0; p * 2 * n];
         for (i, s) in self.strips.iter().enumerate() {
-            constant[i] = self.root_angle;
+            constant[i] = s.alpha0;
             for k in 0..n {
                 base[k * p + i] = s.twist[k];
                 per_speed[(n + k) * p + i] = -s.normal[k];
@@ -784,7 +822,7 @@ impl Model {
         let (force, xd_in) = ws.accel_in.split_at_mut(n);
         for ((f, g), e) in force
             .iter_mut()
-            .zip(&self.wing.structure.gravity_force)
+            .zip(&self.wing.structure.external_force)
             .zip(&ws.elastic)
         {
             *f = g - e;

@@ -39,7 +39,7 @@ impl Model {
         self.wing.structure.static_residual(x, out);
         let mut q = vec![0.0; self.n_coords()];
         for s in &self.wing.strips {
-            let alpha = self.wing.root_angle + self.twist(s, x);
+            let alpha = s.alpha0 + self.twist(s, x);
             let ((l, _), (m, _)) = self.static_loads(alpha);
             self.scatter_load(s, l, m, &mut q);
         }
@@ -55,7 +55,7 @@ impl Model {
         let n = self.n_coords();
         let mut dq = vec![0.0; n];
         for s in &self.wing.strips {
-            let alpha = self.wing.root_angle + self.twist(s, x);
+            let alpha = s.alpha0 + self.twist(s, x);
             let ((_, dl), (_, dm)) = self.static_loads(alpha);
             for j in 0..st.nphi {
                 let col = st.phi_index(j);
@@ -77,7 +77,7 @@ impl Model {
             .strips
             .iter()
             .filter(|s| {
-                let a = self.wing.root_angle + self.twist(s, x);
+                let a = s.alpha0 + self.twist(s, x);
                 self.wing.aero.beyond_stall_angle(a)
             })
             .count()
@@ -88,7 +88,7 @@ impl Model {
         self.wing
             .strips
             .iter()
-            .map(|s| self.wing.root_angle + self.twist(s, x))
+            .map(|s| s.alpha0 + self.twist(s, x))
             .collect()
     }
 

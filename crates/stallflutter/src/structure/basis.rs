@@ -112,17 +112,29 @@ pub(crate) fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     (x, w)
 }
 
-/// Composite Gauss–Legendre rule on [0, l]: `panels` equal panels of `order` points.
-pub(crate) fn composite_rule(l: f64, panels: usize, order: usize) -> (Vec<f64>, Vec<f64>) {
+/// Composite Gauss–Legendre rule on [b₀, b_last] with panel edges on `breaks` (0 = b₀ < b₁
+/// < … = l, the stations where a property has a kink or a step): each interval gets
+/// ⌈panels · length / l⌉ ≥ 1 equal panels of `order` points, so the integrands are smooth
+/// inside every panel. With breaks [0, l] it is `panels` equal panels on [0, l].
+pub(crate) fn composite_rule_on(
+    breaks: &[f64],
+    panels: usize,
+    order: usize,
+) -> (Vec<f64>, Vec<f64>) {
     let (xi, wi) = gauss_legendre(order);
-    let h = l / panels as f64;
-    let mut y = Vec::with_capacity(panels * order);
-    let mut w = Vec::with_capacity(panels * order);
-    for p in 0..panels {
-        let a = p as f64 * h;
-        for (x, wt) in xi.iter().zip(&wi) {
-            y.push(a + 0.5 * h * (1.0 + x));
-            w.push(0.5 * h * wt);
+    let l = breaks[breaks.len() - 1] - breaks[0];
+    let (mut y, mut w) = (Vec::new(), Vec::new());
+    for ab in breaks.windows(2) {
+        let (a0, len) = (ab[0], ab[1] - ab[0]);
+        // The small slack keeps a length of exactly k/panels of the span at k panels.
+        let n = ((panels as f64 * len / l - 1e-9).ceil() as usize).max(1);
+        let h = len / n as f64;
+        for p in 0..n {
+            let a = a0 + p as f64 * h;
+            for (x, wt) in xi.iter().zip(&wi) {
+                y.push(a + 0.5 * h * (1.0 + x));
+                w.push(0.5 * h * wt);
+            }
         }
     }
     (y, w)

@@ -17,7 +17,7 @@ mod basis;
 pub use basis::{beam_root, beam_shape, torsion_shape};
 
 use crate::case::{Case, Nonlinearity, MAX_MODES};
-use basis::{composite_rule, BeamMode};
+use basis::{composite_rule_on, BeamMode};
 use faer::linalg::triangular_solve::{
     solve_lower_triangular_in_place, solve_upper_triangular_in_place,
 };
@@ -106,13 +106,15 @@ pub struct Structure {
     pub stiffness: Mat<f64>,
     /// Modal C (spec §3.3).
     pub damping: Mat<f64>,
-    /// F_g = −∂V_g/∂X at the case's θ0 and g (spec §3.1).
-    pub gravity_force: Vec<f64>,
+    /// The constant external forces: F_g = −∂V_g/∂X at the case's θ0 and g (spec §3.1) and
+    /// the dead static loads (spec §3.5).
+    pub external_force: Vec<f64>,
     /// max(nv, nw): number of beam modes tabulated.
     nb: usize,
-    ei_flap: f64,
-    ei_chord: f64,
-    gj: f64,
+    /// EI_flap, EI_chord, GJ at the quadrature nodes (the strain energy's check).
+    node_stiffness: Vec<[f64; 3]>,
+    /// The follower loads (spec §3.5), which depend on X.
+    followers: Vec<FollowerLoad>,
     beam: Vec<BeamMode>,
     quad_w: Vec<f64>,
     /// Ψ, Ψ′, Ψ″ at the quadrature nodes, [node][mode][derivative].
@@ -172,25 +174,41 @@ pub(crate) fn congruence(l: MatRef<'_, f64>, a: MatRef<'_, f64>) -> Mat<f64> {
     b
 }
 
-/// The checked inputs of the assembly (SI; spec §1, §3).
-struct Inputs {
-    /// Span l.
-    l: f64,
-    /// Mass per length m.
+/// A rigid body on the elastic axis (spec §3.5): a point mass, or the tip body at y = l.
+#[derive(Debug, Clone, Copy)]
+struct Body {
+    /// Station (m).
+    y: f64,
+    /// Mass (kg), c.g. offset aft of the EA (m), pitch, roll and yaw inertia (kg·m²).
     m: f64,
-    /// Torsional inertia per length I_ea.
-    i_ea: f64,
-    ei_flap: f64,
-    ei_chord: f64,
-    gj: f64,
-    /// c.g. offset d (m, ahead of the EA).
     d: f64,
-    /// Tip body: mass, c.g. offset (m), pitch, roll and yaw inertia.
-    mt: f64,
-    dt: f64,
     jp: f64,
     jr: f64,
     jy: f64,
+}
+
+/// The section properties at the quadrature nodes (spec §3.5), SI.
+#[derive(Debug, Clone, Copy)]
+struct NodeSection {
+    m: f64,
+    i_ea: f64,
+    /// c.g. offset d (m, aft of the EA).
+    d: f64,
+    ei_flap: f64,
+    ei_chord: f64,
+    gj: f64,
+}
+
+/// The checked inputs of the assembly (SI; spec §1, §3, §3.5).
+struct Inputs {
+    /// Span l.
+    l: f64,
+    /// The sections along the span.
+    sections: crate::case::Sections,
+    /// Point masses and the tip body (last, at y = l).
+    bodies: Vec<Body>,
+    /// Static loads.
+    loads: Vec<crate::case::Load>,
     /// Gravity g and the root angle θ0 (rad).
     g: f64,
     theta0: f64,
@@ -204,24 +222,55 @@ impl Inputs {
     fn of(case: &Case) -> Result<Inputs, StructureError> {
         let w = &case.wing;
         let l = check("wing.span", w.span, true)?;
-        let chord = check("wing.chord", w.chord, true)?;
-        let m = check("wing.mass_per_length", w.mass_per_length, true)?;
-        let i_ea = check("wing.torsional_inertia", w.torsional_inertia, true)?;
-        let ei_flap = check("wing.ei_flap", w.ei_flap, true)?;
-        let ei_chord = check("wing.ei_chord", w.ei_chord, true)?;
-        let gj = check("wing.gj", w.gj, true)?;
-        // Spec §1: wing.cg_offset is a chord fraction; d is in metres.
-        let d = check("wing.cg_offset", w.cg_offset, false)? * chord;
-        let (mt, dt, jp, jr, jy) = match &case.tip_body {
-            Some(t) => (
-                check_non_negative("tip_body.mass", t.mass)?,
-                check("tip_body.cg_offset", t.cg_offset, false)?,
-                check_non_negative("tip_body.pitch_inertia", t.pitch_inertia)?,
-                check_non_negative("tip_body.roll_inertia", t.roll_inertia)?,
-                check_non_negative("tip_body.yaw_inertia", t.yaw_inertia)?,
-            ),
-            None => (0.0, 0.0, 0.0, 0.0, 0.0),
-        };
+        crate::case::stations::check_wing(w).map_err(|e| match e {
+            crate::case::CaseError::Invalid { key, value, reason } => {
+                StructureError::Invalid { key, value, reason }
+            }
+            other => invalid("wing", "", &other.to_string()),
+        })?;
+        let sections = w.sections();
+        let mut bodies = Vec::new();
+        for (i, p) in case.point_masses.iter().enumerate() {
+            let key = |k: &str| format!("point_masses[{}].{k}", i + 1);
+            let y = check(&key("y"), p.y, false)?;
+            if !(0.0..=l).contains(&y) {
+                return Err(invalid(&key("y"), y, "must lie on the span"));
+            }
+            bodies.push(Body {
+                y,
+                m: check_non_negative(&key("mass"), p.mass)?,
+                d: check(&key("cg_offset"), p.cg_offset, false)?,
+                jp: check_non_negative(&key("pitch_inertia"), p.pitch_inertia)?,
+                jr: check_non_negative(&key("roll_inertia"), p.roll_inertia)?,
+                jy: check_non_negative(&key("yaw_inertia"), p.yaw_inertia)?,
+            });
+        }
+        if let Some(t) = &case.tip_body {
+            bodies.push(Body {
+                y: l,
+                m: check_non_negative("tip_body.mass", t.mass)?,
+                d: check("tip_body.cg_offset", t.cg_offset, false)?,
+                jp: check_non_negative("tip_body.pitch_inertia", t.pitch_inertia)?,
+                jr: check_non_negative("tip_body.roll_inertia", t.roll_inertia)?,
+                jy: check_non_negative("tip_body.yaw_inertia", t.yaw_inertia)?,
+            });
+        }
+        for (i, ld) in case.loads.iter().enumerate() {
+            let key = |k: &str| format!("loads[{}].{k}", i + 1);
+            let y = check(&key("y"), ld.y, false)?;
+            if !(0.0..=l).contains(&y) {
+                return Err(invalid(&key("y"), y, "must lie on the span"));
+            }
+            for (k, v) in [
+                ("flap_force", ld.flap_force),
+                ("chord_force", ld.chord_force),
+                ("twist_moment", ld.twist_moment),
+                ("flap_moment", ld.flap_moment),
+                ("chord_moment", ld.chord_moment),
+            ] {
+                check(&key(k), v, false)?;
+            }
+        }
         let g = check_non_negative("environment.gravity", case.environment.gravity)?;
         let theta0 = check(
             "environment.root_angle_deg",
@@ -256,17 +305,9 @@ impl Inputs {
         }
         Ok(Inputs {
             l,
-            m,
-            i_ea,
-            ei_flap,
-            ei_chord,
-            gj,
-            d,
-            mt,
-            dt,
-            jp,
-            jr,
-            jy,
+            sections,
+            bodies,
+            loads: case.loads.clone(),
             g,
             theta0,
             nv,
@@ -280,18 +321,19 @@ impl Inputs {
     }
 }
 
-/// The basis functions at the quadrature nodes and at the tip (spec §3.2).
+/// The basis functions and the sections at the quadrature nodes (spec §3.2, §3.5).
 struct Tables {
     /// max(nv, nw): beam modes tabulated.
     nb: usize,
+    nphi: usize,
     beam: Vec<BeamMode>,
     quad_w: Vec<f64>,
+    /// The sections at the nodes.
+    sec: Vec<NodeSection>,
     /// Ψ, Ψ′, Ψ″ at the nodes, [node][mode][derivative].
     psi_tab: Vec<f64>,
     /// Θ, Θ′ at the nodes, [node][mode][derivative].
     theta_tab: Vec<f64>,
-    psi_tip: Vec<[f64; 3]>,
-    theta_tip: Vec<[f64; 2]>,
 }
 
 impl Tables {
@@ -299,10 +341,12 @@ impl Tables {
         let (l, nphi) = (p.l, p.nphi);
         let nb = p.nv.max(p.nw);
         let beam: Vec<BeamMode> = (0..nb).map(BeamMode::new).collect();
-        let (quad_y, quad_w) = composite_rule(l, panels, order);
+        // Panel edges on the stations: the properties are linear inside every panel.
+        let (quad_y, quad_w) = composite_rule_on(&p.sections.breaks(), panels, order);
         let nq = quad_y.len();
         let mut psi_tab = vec![0.0; nq * nb * 3];
         let mut theta_tab = vec![0.0; nq * nphi * 2];
+        let mut sec = Vec::with_capacity(nq);
         for (q, &y) in quad_y.iter().enumerate() {
             for (j, bm) in beam.iter().enumerate() {
                 psi_tab[(q * nb + j) * 3..][..3].copy_from_slice(&bm.eval(y, l));
@@ -310,17 +354,24 @@ impl Tables {
             for j in 0..nphi {
                 theta_tab[(q * nphi + j) * 2..][..2].copy_from_slice(&torsion_shape(j, y, l));
             }
+            let s = p.sections.at(y);
+            sec.push(NodeSection {
+                m: s.mass_per_length,
+                i_ea: s.torsional_inertia,
+                d: s.cg_offset_m,
+                ei_flap: s.ei_flap,
+                ei_chord: s.ei_chord,
+                gj: s.gj,
+            });
         }
-        let psi_tip = beam.iter().map(|b| b.eval(l, l)).collect();
-        let theta_tip = (0..nphi).map(|j| torsion_shape(j, l, l)).collect();
         Tables {
             nb,
+            nphi,
             beam,
             quad_w,
+            sec,
             psi_tab,
             theta_tab,
-            psi_tip,
-            theta_tip,
         }
     }
 
@@ -331,8 +382,7 @@ impl Tables {
 
     /// Θ_j^(k) at node q.
     fn theta(&self, q: usize, j: usize, k: usize) -> f64 {
-        let nphi = self.theta_tip.len();
-        self.theta_tab[(q * nphi + j) * 2 + k]
+        self.theta_tab[(q * self.nphi + j) * 2 + k]
     }
 
     /// ∫ f over the span by the composite rule (f of the node index).
@@ -343,56 +393,86 @@ impl Tables {
             .map(|(q, wq)| wq * f(q))
             .sum()
     }
+
+    /// Ψ_j, Ψ′_j at station y, j < nb.
+    fn psi_at(&self, y: f64, l: f64) -> Vec<[f64; 3]> {
+        self.beam.iter().map(|b| b.eval(y, l)).collect()
+    }
 }
 
-/// M from T_w + T_t and the linear K (spec §3.1, §3.3), with the tip body.
+/// M from T_w + T_t and the linear K (spec §3.1, §3.3, §3.5), with the point masses and the
+/// tip body: the kinetic energy of a rigid body at y is ½M(v̇² + (ẇ − d φ̇)²) + ½(J_p + M d²)φ̇²
+/// + ½J_roll ẇ′² + ½J_yaw v̇′².
 fn mass_and_stiffness(p: &Inputs, t: &Tables) -> (Mat<f64>, Mat<f64>) {
     let (nv, nw, nphi, n) = (p.nv, p.nw, p.nphi, p.n());
-    let (m, mt, dt, jp, jr, jy, d) = (p.m, p.mt, p.dt, p.jp, p.jr, p.jy, p.d);
-    let (psi_tip, theta_tip) = (&t.psi_tip, &t.theta_tip);
     let vi = |j: usize| j;
     let wi = |j: usize| nv + j;
     let pi = |j: usize| nv + nw + j;
+    let bodies: Vec<(Body, Vec<[f64; 3]>, Vec<f64>)> = p
+        .bodies
+        .iter()
+        .map(|b| {
+            let theta = (0..nphi).map(|k| torsion_shape(k, b.y, p.l)[0]).collect();
+            (*b, t.psi_at(b.y, p.l), theta)
+        })
+        .collect();
     let mut mass = Mat::<f64>::zeros(n, n);
     let mut stiffness = Mat::<f64>::zeros(n, n);
     for i in 0..t.nb {
         for j in 0..=i {
-            let mpp = m * t.integrate(&|q| t.psi(q, i, 0) * t.psi(q, j, 0));
-            let kpp = t.integrate(&|q| t.psi(q, i, 2) * t.psi(q, j, 2));
-            let tip_pp = mt * psi_tip[i][0] * psi_tip[j][0];
-            let tip_slope = psi_tip[i][1] * psi_tip[j][1];
+            let mpp = t.integrate(&|q| t.sec[q].m * t.psi(q, i, 0) * t.psi(q, j, 0));
+            let pp = |c: &dyn Fn(&NodeSection) -> f64| {
+                t.integrate(&|q| c(&t.sec[q]) * t.psi(q, i, 2) * t.psi(q, j, 2))
+            };
+            let body = |slope_inertia: &dyn Fn(&Body) -> f64| -> f64 {
+                bodies
+                    .iter()
+                    .map(|(b, psi, _)| {
+                        b.m * psi[i][0] * psi[j][0] + slope_inertia(b) * psi[i][1] * psi[j][1]
+                    })
+                    .sum()
+            };
             if i < nv {
-                // Chordwise slope v′ turns the tip body about the vertical axis: J_yaw.
-                let mij = mpp + tip_pp + jy * tip_slope;
+                // Chordwise slope v′ turns a body about the vertical axis: J_yaw.
+                let mij = mpp + body(&|b| b.jy);
+                let kij = pp(&|s| s.ei_chord);
                 mass[(vi(i), vi(j))] = mij;
                 mass[(vi(j), vi(i))] = mij;
-                stiffness[(vi(i), vi(j))] = p.ei_chord * kpp;
-                stiffness[(vi(j), vi(i))] = p.ei_chord * kpp;
+                stiffness[(vi(i), vi(j))] = kij;
+                stiffness[(vi(j), vi(i))] = kij;
             }
             if i < nw {
-                // Flapwise slope w′ rolls the tip body about its long axis: J_roll.
-                let mij = mpp + tip_pp + jr * tip_slope;
+                // Flapwise slope w′ rolls a body about its long axis: J_roll.
+                let mij = mpp + body(&|b| b.jr);
+                let kij = pp(&|s| s.ei_flap);
                 mass[(wi(i), wi(j))] = mij;
                 mass[(wi(j), wi(i))] = mij;
-                stiffness[(wi(i), wi(j))] = p.ei_flap * kpp;
-                stiffness[(wi(j), wi(i))] = p.ei_flap * kpp;
+                stiffness[(wi(i), wi(j))] = kij;
+                stiffness[(wi(j), wi(i))] = kij;
             }
         }
     }
     for i in 0..nw {
         for k in 0..nphi {
             // c.g. velocity ẇ − d φ̇ (spec §3.1) couples flap and twist.
-            let mij = -m * d * t.integrate(&|q| t.psi(q, i, 0) * t.theta(q, k, 0))
-                - mt * dt * psi_tip[i][0] * theta_tip[k][0];
+            let mij = -t
+                .integrate(&|q| t.sec[q].m * t.sec[q].d * t.psi(q, i, 0) * t.theta(q, k, 0))
+                - bodies
+                    .iter()
+                    .map(|(b, psi, th)| b.m * b.d * psi[i][0] * th[k])
+                    .sum::<f64>();
             mass[(wi(i), pi(k))] = mij;
             mass[(pi(k), wi(i))] = mij;
         }
     }
     for i in 0..nphi {
         for j in 0..=i {
-            let mij = p.i_ea * t.integrate(&|q| t.theta(q, i, 0) * t.theta(q, j, 0))
-                + (jp + mt * dt * dt) * theta_tip[i][0] * theta_tip[j][0];
-            let kij = p.gj * t.integrate(&|q| t.theta(q, i, 1) * t.theta(q, j, 1));
+            let mij = t.integrate(&|q| t.sec[q].i_ea * t.theta(q, i, 0) * t.theta(q, j, 0))
+                + bodies
+                    .iter()
+                    .map(|(b, _, th)| (b.jp + b.m * b.d * b.d) * th[i] * th[j])
+                    .sum::<f64>();
+            let kij = t.integrate(&|q| t.sec[q].gj * t.theta(q, i, 1) * t.theta(q, j, 1));
             mass[(pi(i), pi(j))] = mij;
             mass[(pi(j), pi(i))] = mij;
             stiffness[(pi(i), pi(j))] = kij;
@@ -402,32 +482,132 @@ fn mass_and_stiffness(p: &Inputs, t: &Tables) -> (Mat<f64>, Mat<f64>) {
     (mass, stiffness)
 }
 
-/// F_g = −∂V_g/∂X (spec §3.1).
-fn gravity_force(p: &Inputs, t: &Tables) -> Vec<f64> {
+/// The constant external forces: F_g = −∂V_g/∂X (spec §3.1, with the bodies) and the dead
+/// static loads' virtual work (spec §3.5): force·Ψ_j, moment·Ψ′_j, twist moment·Θ_k at the
+/// load's station.
+fn external_force(p: &Inputs, t: &Tables) -> Vec<f64> {
     let (nv, nw) = (p.nv, p.nw);
     let (s0, c0) = p.theta0.sin_cos();
-    let mut gravity_force = vec![0.0; p.n()];
+    let mut f = vec![0.0; p.n()];
+    let body_psi: Vec<Vec<[f64; 3]>> = p.bodies.iter().map(|b| t.psi_at(b.y, p.l)).collect();
     for j in 0..t.nb {
-        let weight = p.g * (p.m * t.integrate(&|q| t.psi(q, j, 0)) + p.mt * t.psi_tip[j][0]);
+        let weight = p.g
+            * (t.integrate(&|q| t.sec[q].m * t.psi(q, j, 0))
+                + p.bodies
+                    .iter()
+                    .zip(&body_psi)
+                    .map(|(b, psi)| b.m * psi[j][0])
+                    .sum::<f64>());
         if j < nv {
-            gravity_force[j] = -s0 * weight;
+            f[j] = -s0 * weight;
         }
         if j < nw {
-            gravity_force[nv + j] = -c0 * weight;
+            f[nv + j] = -c0 * weight;
         }
     }
     for k in 0..p.nphi {
-        gravity_force[nv + nw + k] = p.g
+        f[nv + nw + k] = p.g
             * c0
-            * (p.m * p.d * t.integrate(&|q| t.theta(q, k, 0)) + p.mt * p.dt * t.theta_tip[k][0]);
+            * (t.integrate(&|q| t.sec[q].m * t.sec[q].d * t.theta(q, k, 0))
+                + p.bodies
+                    .iter()
+                    .map(|b| b.m * b.d * torsion_shape(k, b.y, p.l)[0])
+                    .sum::<f64>());
     }
-    gravity_force
+    for ld in p.loads.iter().filter(|ld| !ld.follower) {
+        let at = LoadPoint::new(p, t, ld);
+        at.add(
+            ld.flap_force,
+            ld.chord_force,
+            ld.flap_moment,
+            ld.chord_moment,
+            ld.twist_moment,
+            &mut f,
+        );
+    }
+    f
 }
 
-/// The U₃ and U₄ tensors (spec §3.3), only as far as the case's nonlinearity needs them.
+/// The basis at a load's station: Ψ_j, Ψ′_j and Θ_k, and where they go in X.
+#[derive(Debug, Clone)]
+struct LoadPoint {
+    nv: usize,
+    nw: usize,
+    psi: Vec<[f64; 3]>,
+    theta: Vec<f64>,
+}
+
+impl LoadPoint {
+    fn new(p: &Inputs, t: &Tables, ld: &crate::case::Load) -> LoadPoint {
+        LoadPoint {
+            nv: p.nv,
+            nw: p.nw,
+            psi: t.psi_at(ld.y, p.l),
+            theta: (0..p.nphi)
+                .map(|k| torsion_shape(k, ld.y, p.l)[0])
+                .collect(),
+        }
+    }
+
+    /// Add the generalised forces of flap and chord forces (N), flap and chord bending moments
+    /// and a twist moment (N·m) at the station to `f`.
+    fn add(&self, fw: f64, fv: f64, mw: f64, mv: f64, mt: f64, f: &mut [f64]) {
+        for j in 0..self.nv {
+            f[j] += fv * self.psi[j][0] + mv * self.psi[j][1];
+        }
+        for j in 0..self.nw {
+            f[self.nv + j] += fw * self.psi[j][0] + mw * self.psi[j][1];
+        }
+        for (k, th) in self.theta.iter().enumerate() {
+            f[self.nv + self.nw + k] += mt * th;
+        }
+    }
+
+    /// φ at the station.
+    fn twist(&self, x: &[f64]) -> f64 {
+        let off = self.nv + self.nw;
+        self.theta
+            .iter()
+            .enumerate()
+            .map(|(k, th)| x[off + k] * th)
+            .sum()
+    }
+}
+
+/// A follower load (spec §3.5): it turns with the section's twist φ at its station, the
+/// rotation the Hodges–Dowell ordering keeps at finite size; its turning with the bending
+/// slopes is of the order the beam drops (axial foreshortening, spec §3.1).
+#[derive(Debug, Clone)]
+struct FollowerLoad {
+    at: LoadPoint,
+    /// Flap and chord force (N) and flap and chord moment (N·m) in the section's axes, twist
+    /// moment (N·m).
+    fw: f64,
+    fv: f64,
+    mw: f64,
+    mv: f64,
+    mt: f64,
+}
+
+impl FollowerLoad {
+    /// The components in the wing's axes at twist φ: the section's ê_w turns to
+    /// −sin φ ê_v + cos φ ê_w and its ê_v to cos φ ê_v + sin φ ê_w (nose up).
+    fn components(&self, phi: f64) -> [f64; 4] {
+        let (s, c) = phi.sin_cos();
+        [
+            self.fw * c + self.fv * s,
+            self.fv * c - self.fw * s,
+            self.mw * c + self.mv * s,
+            self.mv * c - self.mw * s,
+        ]
+    }
+}
+
+/// The U₃ and U₄ tensors (spec §3.3) with ΔEI(y) under the integral (spec §3.5), only as far
+/// as the case's nonlinearity needs them.
 fn nonlinear_tensors(case: &Case, p: &Inputs, t: &Tables) -> (Vec<f64>, Vec<f64>) {
     let (nv, nw, nphi, nb) = (p.nv, p.nw, p.nphi, t.nb);
-    let dei = p.ei_chord - p.ei_flap;
+    let dei = |q: usize| t.sec[q].ei_chord - t.sec[q].ei_flap;
     let nonlinearity = case.structure.nonlinearity;
     let mut t3 = Vec::new();
     if nonlinearity != Nonlinearity::Linear {
@@ -436,8 +616,9 @@ fn nonlinear_tensors(case: &Case, p: &Inputs, t: &Tables) -> (Vec<f64>, Vec<f64>
             for b in 0..nv {
                 for c in 0..nw {
                     t3[(a * nv + b) * nw + c] = case.structure.coupling_scale
-                        * dei
-                        * t.integrate(&|q| t.theta(q, a, 0) * t.psi(q, b, 2) * t.psi(q, c, 2));
+                        * t.integrate(&|q| {
+                            dei(q) * t.theta(q, a, 0) * t.psi(q, b, 2) * t.psi(q, c, 2)
+                        });
                 }
             }
         }
@@ -450,13 +631,13 @@ fn nonlinear_tensors(case: &Case, p: &Inputs, t: &Tables) -> (Vec<f64>, Vec<f64>
             for b in 0..=a {
                 for c in 0..nb {
                     for dd in 0..=c {
-                        let v = dei
-                            * t.integrate(&|q| {
-                                t.theta(q, a, 0)
-                                    * t.theta(q, b, 0)
-                                    * t.psi(q, c, 2)
-                                    * t.psi(q, dd, 2)
-                            });
+                        let v = t.integrate(&|q| {
+                            dei(q)
+                                * t.theta(q, a, 0)
+                                * t.theta(q, b, 0)
+                                * t.psi(q, c, 2)
+                                * t.psi(q, dd, 2)
+                        });
                         // Exact symmetry in (a, b) and (c, d) keeps the tangent symmetric.
                         s4[idx(a, b, c, dd)] = v;
                         s4[idx(b, a, c, dd)] = v;
@@ -553,7 +734,20 @@ impl Structure {
         let p = Inputs::of(case)?;
         let t = Tables::new(&p, panels, order);
         let (mass, stiffness) = mass_and_stiffness(&p, &t);
-        let gravity_force = gravity_force(&p, &t);
+        let external_force = external_force(&p, &t);
+        let followers = p
+            .loads
+            .iter()
+            .filter(|ld| ld.follower)
+            .map(|ld| FollowerLoad {
+                at: LoadPoint::new(&p, &t, ld),
+                fw: ld.flap_force,
+                fv: ld.chord_force,
+                mw: ld.flap_moment,
+                mv: ld.chord_moment,
+                mt: ld.twist_moment,
+            })
+            .collect();
         let (t3, s4) = nonlinear_tensors(case, &p, &t);
         let mass_chol = mass
             .llt(Side::Lower)
@@ -573,11 +767,14 @@ impl Structure {
             mass,
             stiffness,
             damping,
-            gravity_force,
+            external_force,
             nb: t.nb,
-            ei_flap: p.ei_flap,
-            ei_chord: p.ei_chord,
-            gj: p.gj,
+            node_stiffness: t
+                .sec
+                .iter()
+                .map(|q| [q.ei_flap, q.ei_chord, q.gj])
+                .collect(),
+            followers,
             beam: t.beam,
             quad_w: t.quad_w,
             psi_tab: t.psi_tab,
@@ -629,7 +826,9 @@ impl Structure {
         );
     }
 
-    /// K x + f_nl(x) with f_nl = ∂(U₃ + U₄)/∂X (spec §3.3). Allocates nothing.
+    /// K x + f_nl(x) with f_nl = ∂(U₃ + U₄)/∂X (spec §3.3), less the follower loads' forces
+    /// (spec §3.5; they depend on X, the dead loads are in [`Structure::external_force`]).
+    /// Allocates nothing.
     ///
     /// # Panics
     /// If `x` or `out` does not have [`Structure::n_coords`] entries (a programming error).
@@ -681,9 +880,15 @@ impl Structure {
                 }
             }
         }
+        for fl in &self.followers {
+            let [fw, fv, mw, mv] = fl.components(fl.at.twist(x));
+            fl.at.add(-fw, -fv, -mw, -mv, -fl.mt, out);
+        }
     }
 
-    /// K + ∂f_nl/∂X, written over `out` (n × n). Symmetric by construction. Allocates nothing.
+    /// K + ∂f_nl/∂X, written over `out` (n × n), less the follower loads' derivatives (spec
+    /// §3.5). Symmetric by construction without follower loads (theirs is not: they are not
+    /// conservative). Allocates nothing.
     ///
     /// # Panics
     /// If `x` or `out` does not match [`Structure::n_coords`] (a programming error).
@@ -762,12 +967,28 @@ impl Structure {
             mirror(&mut out, 0..nv, nv + nw..n);
             mirror(&mut out, nv..nv + nw, nv + nw..n);
         }
+        // d(components)/dφ turns each pair by a quarter: (fw, fv) → (fv′, −fw′) in the wing's
+        // axes; the column of Φ_k is that times Θ_k at the station.
+        for fl in &self.followers {
+            let [fw, fv, mw, mv] = fl.components(fl.at.twist(x));
+            let (nv, nw) = (fl.at.nv, fl.at.nw);
+            for (k, th) in fl.at.theta.iter().enumerate() {
+                let col = nv + nw + k;
+                for j in 0..nv {
+                    out[(j, col)] -= th * (-fw * fl.at.psi[j][0] - mw * fl.at.psi[j][1]);
+                }
+                for j in 0..nw {
+                    out[(nv + j, col)] -= th * (fv * fl.at.psi[j][0] + mv * fl.at.psi[j][1]);
+                }
+            }
+        }
     }
 
-    /// Static residual K x + f_nl(x) − F_g (spec §3.3 without flow). Allocates nothing.
+    /// Static residual K x + f_nl(x) − F_g − F_loads (spec §3.3 without flow). Allocates
+    /// nothing.
     pub fn static_residual(&self, x: &[f64], out: &mut [f64]) {
         self.elastic_force(x, out);
-        for (o, f) in out.iter_mut().zip(&self.gravity_force) {
+        for (o, f) in out.iter_mut().zip(&self.external_force) {
             *o -= f;
         }
     }
@@ -841,9 +1062,10 @@ impl Structure {
     pub fn strain_energy(&self, x: &[f64]) -> f64 {
         self.check_len("x", x.len());
         let (nv, nw, nphi, nb) = (self.nv, self.nw, self.nphi, self.nb);
-        let dei = self.ei_chord - self.ei_flap;
         let mut u = 0.0;
         for (q, wq) in self.quad_w.iter().enumerate() {
+            let [ei_flap, ei_chord, gj] = self.node_stiffness[q];
+            let dei = ei_chord - ei_flap;
             let psi2 = |j: usize| self.psi_tab[(q * nb + j) * 3 + 2];
             let vpp: f64 = (0..nv).map(|j| x[j] * psi2(j)).sum();
             let wpp: f64 = (0..nw).map(|j| x[nv + j] * psi2(j)).sum();
@@ -854,8 +1076,7 @@ impl Structure {
                 phi += x[nv + nw + j] * t[0];
                 phip += x[nv + nw + j] * t[1];
             }
-            let mut e = 0.5
-                * (self.ei_flap * wpp * wpp + self.ei_chord * vpp * vpp + self.gj * phip * phip);
+            let mut e = 0.5 * (ei_flap * wpp * wpp + ei_chord * vpp * vpp + gj * phip * phip);
             if self.nonlinearity != Nonlinearity::Linear {
                 e += dei * phi * vpp * wpp;
             }

@@ -197,7 +197,7 @@ pub fn gravity_equilibrium(
             &settings.newton,
             |x, r| {
                 s.static_residual(x, r);
-                for (ri, f) in r.iter_mut().zip(&s.gravity_force) {
+                for (ri, f) in r.iter_mut().zip(&s.external_force) {
                     *ri += (1.0 - scale) * f;
                 }
             },

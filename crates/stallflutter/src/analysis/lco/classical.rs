@@ -226,7 +226,7 @@ impl ClassicalHb {
                 eh[i] +=
                     C64::new(-omega * omega * st.mass[(i, j)], omega * st.damping[(i, j)]) * xh[j];
             }
-            e0[i] -= st.gravity_force[i];
+            e0[i] -= st.external_force[i];
         }
 
         // Aerodynamics, strip by strip (spec §6.3a).
@@ -234,12 +234,12 @@ impl ClassicalHb {
         let u = m.speed();
         let b = a.semichord;
         let kred = omega * b / u;
-        let qc = m.q() * m.case().wing.chord;
-        let c = m.case().wing.chord;
+        let qc = m.q() * m.case().wing.aero_chord();
+        let c = m.case().wing.aero_chord();
         let (sn0, cs0) = m.root_angle().sin_cos();
         for s in m.strips() {
             m.normal_row(s, nrow);
-            let alpha0 = m.root_angle() + m.twist(s, x0);
+            let alpha0 = s.alpha0 + m.twist(s, x0);
             let phi_hat: C64 = (0..st.nphi).map(|j| s.theta[j] * xh[st.phi_index(j)]).sum();
             let vn_hat: C64 = C64::new(0.0, omega) * (0..n).map(|j| nrow[j] * xh[j]).sum::<C64>();
             let alpha_hat = phi_hat - vn_hat / u;
@@ -253,17 +253,17 @@ impl ClassicalHb {
             let mom_h =
                 qc * (c * (cm1_hat + stall.cm2_hat) + a.e_q * cl1_hat + a.e_s * stall.cl2_hat);
             for j in 0..st.nv {
-                let g = sn0 * s.psi[j] * s.width;
+                let g = sn0 * s.psi[j] * s.width * s.lift_factor;
                 e0[st.v_index(j)] -= lift0 * g;
                 eh[st.v_index(j)] -= lift_h * g;
             }
             for j in 0..st.nw {
-                let g = cs0 * s.psi[j] * s.width;
+                let g = cs0 * s.psi[j] * s.width * s.lift_factor;
                 e0[st.w_index(j)] -= lift0 * g;
                 eh[st.w_index(j)] -= lift_h * g;
             }
             for j in 0..st.nphi {
-                let g = s.theta[j] * s.width;
+                let g = s.theta[j] * s.width * s.lift_factor;
                 e0[st.phi_index(j)] -= mom0 * g;
                 eh[st.phi_index(j)] -= mom_h * g;
             }

@@ -830,7 +830,7 @@ pub fn flutter_matrix(model: &Model, x: &[f64], omega: f64) -> faer::Mat<c64> {
     let a = model.aero();
     let u = model.speed();
     let kred = omega * a.semichord / u;
-    let c = model.case().wing.chord;
+    let c = model.case().wing.aero_chord();
     let qc = model.q() * c;
     let (sn0, cs0) = model.root_angle().sin_cos();
     let mut nrow = vec![0.0; n];
@@ -844,7 +844,7 @@ pub fn flutter_matrix(model: &Model, x: &[f64], omega: f64) -> faer::Mat<c64> {
         let mut q = c64::new(0.0, 0.0);
         for s in model.strips() {
             model.normal_row(s, &mut nrow);
-            let alpha0 = model.root_angle() + model.twist(s, x);
+            let alpha0 = s.alpha0 + model.twist(s, x);
             let phi_hat = if col >= st.phi_index(0) {
                 c64::new(s.theta[col - st.phi_index(0)], 0.0)
             } else {
@@ -863,7 +863,7 @@ pub fn flutter_matrix(model: &Model, x: &[f64], omega: f64) -> faer::Mat<c64> {
             } else {
                 mom * s.theta[row - st.nv - st.nw]
             };
-            q += g * s.width;
+            q += g * s.width * s.lift_factor;
         }
         d -= q;
         d

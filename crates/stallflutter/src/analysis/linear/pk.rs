@@ -299,7 +299,7 @@ pub fn pk_matrices(
     for s in model.strips() {
         model.normal_row(s, &mut nrow);
         let t = &s.twist;
-        let alpha0 = model.root_angle() + model.twist(s, x);
+        let alpha0 = s.alpha0 + model.twist(s, x);
         for (col, r) in rows.iter_mut().enumerate() {
             let (tc, nc) = (t[col], nrow[col]);
             let part = |o: &crate::case::OneraLinear, lag: Complex64| {

@@ -281,7 +281,7 @@ pub fn objective(targets: &[Target], m: &Measures) -> (f64, Vec<Residual>) {
 pub fn physical_violations(case: &Case) -> Vec<String> {
     let mut v = Vec::new();
     let s = &case.aero.stall;
-    let e_q = (case.wing.elastic_axis - 0.25) * case.wing.chord;
+    let e_q = (case.wing.aero_elastic_axis() - 0.25) * case.wing.aero_chord();
     if s.model == case::StallModel::Onera {
         let e_s = match s.deficit_moment_reference {
             DeficitMomentReference::QuarterChord => e_q,
@@ -289,7 +289,7 @@ pub fn physical_violations(case: &Case) -> Vec<String> {
         };
         // Moment break about the quarter chord equivalent to the model's (spec §4.4):
         // a_nM,c/4 = a_nM + (e_s − e_q)/c · a_nL.
-        let qc_break = s.moment_slope + (e_s - e_q) / case.wing.chord * s.lift_slope;
+        let qc_break = s.moment_slope + (e_s - e_q) / case.wing.aero_chord() * s.lift_slope;
         if qc_break < -1e-12 {
             v.push(format!(
                 "moment break about the quarter chord is nose-up ({qc_break:.3} /rad): a NACA 0012's is nose-down or zero"

@@ -1,0 +1,154 @@
+//! Issue 20: a uniform wing written as a station table (and its tip body as a point mass)
+//! gives the uniform case's numbers in every analysis, to 1e-9 relative; a station file is
+//! read as the inline rows are.
+
+use stallflutter::api::{Context, Job, Scalar};
+use stallflutter::case::{self, Case, PointMass, Station};
+
+/// The uniform section of `c` as station rows at `ys` (root to tip).
+fn as_table(c: &Case, ys: &[f64]) -> Case {
+    let w = c.wing.sections().station_at(0.0);
+    let mut t = c.clone();
+    t.wing.stations = ys.iter().map(|&y| Station { y, ..w.clone() }).collect();
+    t.wing.chord = None;
+    t.wing.elastic_axis = None;
+    t.wing.cg_offset = None;
+    t.wing.mass_per_length = None;
+    t.wing.torsional_inertia = None;
+    t.wing.ei_flap = None;
+    t.wing.ei_chord = None;
+    t.wing.gj = None;
+    case::validate(&t).unwrap();
+    t
+}
+
+/// The tip body of `c` as a point mass at the tip.
+fn tip_as_point_mass(c: &Case) -> Case {
+    let mut t = c.clone();
+    let b = t.tip_body.take().expect("a case with a tip body");
+    t.point_masses.push(PointMass {
+        y: c.wing.span,
+        mass: b.mass,
+        cg_offset: b.cg_offset,
+        pitch_inertia: b.pitch_inertia,
+        roll_inertia: b.roll_inertia,
+        yaw_inertia: b.yaw_inertia,
+    });
+    case::validate(&t).unwrap();
+    t
+}
+
+fn job(name: &str, settings: &[(&str, toml::Value)]) -> Job {
+    let mut t = toml::Table::new();
+    for (k, v) in settings {
+        t.insert((*k).into(), v.clone());
+    }
+    Job::from_parts(name, t).unwrap()
+}
+
+/// Every number of the two runs' rows agrees to `rel` (relative, with an absolute floor of
+/// `rel` times the row's largest magnitude for entries that are zero in one run).
+fn assert_same(job: &Job, a: &Case, b: &Case, rel: f64, what: &str) {
+    let ra = job.run(a, &Context::none()).unwrap().scalars();
+    let rb = job.run(b, &Context::none()).unwrap().scalars();
+    assert_eq!(ra.len(), rb.len(), "{what}");
+    let scale = ra
+        .iter()
+        .filter_map(|(_, v)| match v {
+            Scalar::Number(x) => Some(x.abs()),
+            _ => None,
+        })
+        .fold(0.0, f64::max);
+    let mut compared = 0;
+    for ((ka, va), (kb, vb)) in ra.iter().zip(&rb) {
+        assert_eq!(ka, kb, "{what}");
+        match (va, vb) {
+            (Scalar::Number(x), Scalar::Number(y)) => {
+                let tol = rel * x.abs().max(y.abs()).max(1e-3 * scale);
+                assert!(
+                    (x - y).abs() <= tol,
+                    "{what}: {ka} = {x} uniform, {y} as a table"
+                );
+                compared += 1;
+            }
+            (x, y) => assert_eq!(x, y, "{what}: {ka}"),
+        }
+    }
+    assert!(compared > 0, "{what}: no numbers to compare");
+}
+
+/// Goland (no tip body) and the Tang–Dowell wing (tip body, gravity, stall, quadratic beam):
+/// modes, static and flutter agree whether the section is given by the uniform keys, by two
+/// rows, or by three rows (a redundant mid-span station, which moves the quadrature panels).
+#[test]
+fn a_uniform_wing_as_a_table_gives_the_uniform_numbers() {
+    let rel = 1e-9;
+    for name in ["goland", "tang-dowell"] {
+        let c = Case::builtin(name).unwrap();
+        let l = c.wing.span;
+        for ys in [vec![0.0, l], vec![0.0, 0.37 * l, l]] {
+            let t = as_table(&c, &ys);
+            let what = |a: &str| format!("{name} {a} with {} rows", ys.len());
+            assert_same(&job("modes", &[]), &c, &t, rel, &what("modes"));
+            assert_same(&job("static", &[]), &c, &t, rel, &what("static"));
+            assert_same(&job("flutter", &[]), &c, &t, rel, &what("flutter"));
+        }
+    }
+}
+
+/// The harmonic balance and one second of time marching on the Tang–Dowell wing agree with
+/// the section as a table and the tip body as a point mass.
+#[test]
+fn hb_and_march_agree_with_the_table_and_the_point_mass() {
+    let c = Case::builtin("tang-dowell").unwrap();
+    let t = tip_as_point_mass(&as_table(&c, &[0.0, 0.5 * c.wing.span, c.wing.span]));
+    assert!(t.tip_body.is_none() && t.point_masses.len() == 1);
+    let rel = 1e-9;
+    assert_same(&job("modes", &[]), &c, &t, rel, "modes, point mass");
+    assert_same(
+        &job("hb", &[("speeds", "30:34:2".into())]),
+        &c,
+        &t,
+        rel,
+        "hb",
+    );
+    assert_same(
+        &job("march", &[("speed", 36.0.into()), ("duration", 1.0.into())]),
+        &c,
+        &t,
+        // The integrator's step control sees differences at round-off; the history over one
+        // second stays within 1e-9 (measured ~1e-12).
+        rel,
+        "march",
+    );
+}
+
+/// `stations_file` reads a CSV into the same rows as the inline table (with a column order
+/// of its own and an ignored column), relative to the case file's folder.
+#[test]
+fn a_station_file_reads_as_the_inline_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = "# a comment line\n\
+               gj,y,chord,elastic_axis,cg_offset,mass_per_length,torsional_inertia,ei_flap,ei_chord,ea,twist_deg\n\
+               1e6,0,1.8288,0.33,0.1,35.71,8.64,9.77e6,9.77e8,1e9,0\n\
+               1e6,3,1.8288,0.33,0.1,35.71,8.64,9.77e6,9.77e8,1e9,-1.5\n\
+               0.8e6,3,1.8288,0.33,0.1,35.71,8.64,9.77e6,9.77e8,1e9,-1.5\n\
+               0.8e6,6.096,1.8288,0.33,0.1,35.71,8.64,9.77e6,9.77e8,1e9,-3\n";
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    std::fs::write(dir.path().join("sub/wing.csv"), csv).unwrap();
+    let file = dir.path().join("wing.toml");
+    std::fs::write(
+        &file,
+        "extends = \"goland\"\n[wing]\nstations_file = \"sub/wing.csv\"\n",
+    )
+    .unwrap();
+    let c = case::load(Some(file.to_str().unwrap()), &[]).unwrap();
+    assert_eq!(c.wing.stations.len(), 4);
+    assert!(c.wing.chord.is_none());
+    assert_eq!(c.wing.stations[2].gj, 0.8e6);
+    assert_eq!(c.wing.stations[3].twist_deg, -3.0);
+    assert_eq!(c.wing.stations[1].lift_factor, 1.0);
+    // The resolved case holds the rows inline and reads back to itself.
+    let back = case::resolve_str(&c.to_toml()).unwrap();
+    assert_eq!(back.wing.stations, c.wing.stations);
+}

@@ -1,0 +1,1149 @@
+//! Spanwise-varying wings (spec §3.5: station tables, point masses, static loads) against
+//! values computed here independently of the library: finite-element solves of the same beams
+//! (Hermite cubic Euler–Bernoulli elements for flap, linear elements for torsion, consistent
+//! mass), closed-form cantilever statics, the exact modal series of the uniform clamped–free
+//! basis, a perturbation solution of the Hodges–Dowell coupling and finite differences.
+//!
+//! Every Galerkin basis here is conforming (Ψ_j and Θ_j satisfy the root conditions), so the
+//! model is a Rayleigh–Ritz method: its frequencies are upper bounds of the exact ones and
+//! decrease as modes are added (nested bases); its compliance under one load is a lower bound.
+//! The tests use both facts, which hold whatever the convergence rate.
+
+use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
+use faer::{Mat, Par, Side};
+use stallflutter::analysis::equilibrium::modes::{
+    gravity_equilibrium, natural_modes, ModesSettings,
+};
+use stallflutter::case::{self, Case, Load, Nonlinearity, PointMass, Station};
+use stallflutter::structure::{beam_shape, torsion_shape, ModeKind, Structure};
+use std::f64::consts::PI;
+
+fn seq() {
+    faer::set_global_parallelism(faer::Par::Seq);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The test wing: span 2 m, constant chord, EA at 40 % chord, c.g. on the EA.
+// ---------------------------------------------------------------------------------------------
+
+const SPAN: f64 = 2.0;
+const CHORD: f64 = 0.25;
+const MASS: f64 = 1.2; // kg/m
+const I_EA: f64 = 0.015; // kg·m²/m
+const EI_FLAP: f64 = 240.0; // N·m² (root side of the step)
+const EI_CHORD: f64 = 2.4e4; // N·m²
+const GJ: f64 = 90.0; // N·m² (root side of the step)
+
+#[allow(clippy::too_many_arguments)]
+fn station(y: f64, m: f64, i_ea: f64, ei_flap: f64, ei_chord: f64, gj: f64) -> Station {
+    Station {
+        y,
+        chord: CHORD,
+        elastic_axis: 0.4,
+        cg_offset: 0.0,
+        mass_per_length: m,
+        torsional_inertia: i_ea,
+        ei_flap,
+        ei_chord,
+        gj,
+        twist_deg: 0.0,
+        lift_factor: 1.0,
+    }
+}
+
+/// The `hale` case (linear structure, no gravity, no tip body, no damping) with the test
+/// wing's span and the given stations and mode counts.
+fn case_with_stations(rows: Vec<Station>, chord: usize, flap: usize, torsion: usize) -> Case {
+    let mut c = Case::builtin("hale").unwrap();
+    assert!(c.tip_body.is_none() && c.environment.gravity == 0.0);
+    c.damping.bending = 0.0;
+    c.damping.torsion = 0.0;
+    c.structure.nonlinearity = Nonlinearity::Linear;
+    c.wing.span = SPAN;
+    c.wing.chord = None;
+    c.wing.elastic_axis = None;
+    c.wing.cg_offset = None;
+    c.wing.mass_per_length = None;
+    c.wing.torsional_inertia = None;
+    c.wing.ei_flap = None;
+    c.wing.ei_chord = None;
+    c.wing.gj = None;
+    c.wing.stations = rows;
+    c.modes.chord = chord;
+    c.modes.flap = flap;
+    c.modes.torsion = torsion;
+    c
+}
+
+/// The test wing, uniform, as a two-row station table.
+fn uniform_rows() -> Vec<Station> {
+    vec![
+        station(0.0, MASS, I_EA, EI_FLAP, EI_CHORD, GJ),
+        station(SPAN, MASS, I_EA, EI_FLAP, EI_CHORD, GJ),
+    ]
+}
+
+/// Natural circular frequencies (rad/s) of the model's undeformed, undamped structure, of
+/// the modes of one kind, ascending.
+fn model_frequencies(case: &Case, kind: ModeKind) -> Vec<f64> {
+    let s = Structure::new(case).unwrap();
+    let modes = natural_modes(&s, &vec![0.0; s.n_coords()]).unwrap();
+    modes
+        .iter()
+        .filter(|m| m.kind == kind)
+        .map(|m| 2.0 * PI * m.frequency_hz)
+        .collect()
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+/// Least-squares slope of ln e against ln N: the algebraic rate p of e ∝ N^(−p).
+fn fitted_rate(n: &[usize], e: &[f64]) -> f64 {
+    let xs: Vec<f64> = n.iter().map(|&k| (k as f64).ln()).collect();
+    let ys: Vec<f64> = e.iter().map(|v| v.ln()).collect();
+    let k = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / k, ys.iter().sum::<f64>() / k);
+    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
+    -sxy / sxx
+}
+
+// ---------------------------------------------------------------------------------------------
+// Independent finite-element beams (consistent mass), the generalised eigen solve.
+// ---------------------------------------------------------------------------------------------
+
+/// 4-point Gauss–Legendre on [0, 1]: exact to degree 7, i.e. for every element integrand here
+/// (cubic × cubic × linear property at most).
+const GL4: [(f64, f64); 4] = [
+    (0.069_431_844_202_973_71, 0.173_927_422_568_726_9),
+    (0.330_009_478_207_571_9, 0.326_072_577_431_273_1),
+    (0.669_990_521_792_428_1, 0.326_072_577_431_273_1),
+    (0.930_568_155_797_026_3, 0.173_927_422_568_726_9),
+];
+
+/// Hermite cubic Euler–Bernoulli cantilever, `ne` equal elements, clamped at y = 0. Free
+/// DOFs (w_k, w′_k) of nodes k = 1..=ne at 2(k − 1), 2(k − 1) + 1.
+fn fe_bending(ne: usize, ei: &dyn Fn(f64) -> f64, m: &dyn Fn(f64) -> f64) -> (Mat<f64>, Mat<f64>) {
+    let h = SPAN / ne as f64;
+    let n = 2 * ne;
+    let (mut k, mut mm) = (Mat::<f64>::zeros(n, n), Mat::<f64>::zeros(n, n));
+    for e in 0..ne {
+        let mut ke = [[0.0; 4]; 4];
+        let mut me = [[0.0; 4]; 4];
+        for &(xi, wq) in &GL4 {
+            let y = (e as f64 + xi) * h;
+            let nf = [
+                1.0 - 3.0 * xi * xi + 2.0 * xi.powi(3),
+                h * (xi - 2.0 * xi * xi + xi.powi(3)),
+                3.0 * xi * xi - 2.0 * xi.powi(3),
+                h * (-xi * xi + xi.powi(3)),
+            ];
+            let b = [
+                (-6.0 + 12.0 * xi) / (h * h),
+                (-4.0 + 6.0 * xi) / h,
+                (6.0 - 12.0 * xi) / (h * h),
+                (-2.0 + 6.0 * xi) / h,
+            ];
+            for i in 0..4 {
+                for j in 0..4 {
+                    ke[i][j] += wq * h * ei(y) * b[i] * b[j];
+                    me[i][j] += wq * h * m(y) * nf[i] * nf[j];
+                }
+            }
+        }
+        // Element DOFs (w_e, w′_e, w_{e+1}, w′_{e+1}); node 0 is clamped.
+        let dof = |a: usize| -> Option<usize> { (2 * e + a).checked_sub(2) };
+        for i in 0..4 {
+            for j in 0..4 {
+                if let (Some(gi), Some(gj)) = (dof(i), dof(j)) {
+                    k[(gi, gj)] += ke[i][j];
+                    mm[(gi, gj)] += me[i][j];
+                }
+            }
+        }
+    }
+    (k, mm)
+}
+
+/// Linear-element torsion bar clamped at y = 0, `ne` elements; φ_k of node k = 1..=ne at
+/// k − 1.
+fn fe_torsion(
+    ne: usize,
+    gj: &dyn Fn(f64) -> f64,
+    i_ea: &dyn Fn(f64) -> f64,
+) -> (Mat<f64>, Mat<f64>) {
+    let h = SPAN / ne as f64;
+    let (mut k, mut mm) = (Mat::<f64>::zeros(ne, ne), Mat::<f64>::zeros(ne, ne));
+    for e in 0..ne {
+        let mut ke = [[0.0; 2]; 2];
+        let mut me = [[0.0; 2]; 2];
+        for &(xi, wq) in &GL4 {
+            let y = (e as f64 + xi) * h;
+            let nf = [1.0 - xi, xi];
+            let b = [-1.0 / h, 1.0 / h];
+            for i in 0..2 {
+                for j in 0..2 {
+                    ke[i][j] += wq * h * gj(y) * b[i] * b[j];
+                    me[i][j] += wq * h * i_ea(y) * nf[i] * nf[j];
+                }
+            }
+        }
+        for i in 0..2 {
+            for j in 0..2 {
+                if let (Some(gi), Some(gj)) = ((e + i).checked_sub(1), (e + j).checked_sub(1)) {
+                    k[(gi, gj)] += ke[i][j];
+                    mm[(gi, gj)] += me[i][j];
+                }
+            }
+        }
+    }
+    (k, mm)
+}
+
+/// Block-diagonal [a 0; 0 b].
+fn block_diag(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
+    let (na, nb) = (a.nrows(), b.nrows());
+    let mut out = Mat::<f64>::zeros(na + nb, na + nb);
+    for i in 0..na {
+        for j in 0..na {
+            out[(i, j)] = a[(i, j)];
+        }
+    }
+    for i in 0..nb {
+        for j in 0..nb {
+            out[(na + i, na + j)] = b[(i, j)];
+        }
+    }
+    out
+}
+
+/// ω (rad/s), ascending, of K x = ω² M x. Solved as the flexibility problem
+/// L⁻¹ M L⁻ᵀ z = ω⁻² z with K = L Lᵀ: a dense symmetric solver's absolute error is ε times the
+/// largest eigenvalue, so the low frequencies come out with relative error ~ε (the stiffness
+/// form K̃ = L_M⁻¹ K L_M⁻ᵀ of a 400-DOF Hermite mesh spans 10¹¹ and would lose 5 digits on ω₁).
+fn fe_frequencies(k: &Mat<f64>, m: &Mat<f64>) -> Vec<f64> {
+    let n = k.nrows();
+    let l = k.llt(Side::Lower).expect("FE stiffness SPD").L().to_owned();
+    let mut b = m.clone();
+    solve_lower_triangular_in_place(l.as_ref(), b.as_mut(), Par::Seq);
+    let mut b = b.transpose().to_owned();
+    solve_lower_triangular_in_place(l.as_ref(), b.as_mut(), Par::Seq);
+    for i in 0..n {
+        for j in 0..i {
+            let s = 0.5 * (b[(i, j)] + b[(j, i)]);
+            b[(i, j)] = s;
+            b[(j, i)] = s;
+        }
+    }
+    let evd = b.self_adjoint_eigen(Side::Lower).unwrap();
+    let s = evd.S().column_vector();
+    let mut w: Vec<f64> = (0..n)
+        .filter(|&i| s[i] > 0.0)
+        .map(|i| 1.0 / s[i].sqrt())
+        .collect();
+    w.sort_by(f64::total_cmp);
+    w
+}
+
+/// Node index of station y on an `ne`-element mesh (the station must be a node).
+fn node_of(y: f64, ne: usize) -> usize {
+    let k = (y / SPAN * ne as f64).round() as usize;
+    assert!(
+        (k as f64 * SPAN / ne as f64 - y).abs() < 1e-12,
+        "{y} is not a node"
+    );
+    k
+}
+
+// ---------------------------------------------------------------------------------------------
+// Own Gauss–Legendre (Newton on the Legendre recurrence) for the independent assembly check.
+// ---------------------------------------------------------------------------------------------
+
+fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        let mut z = (PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+        let mut dp = 1.0;
+        for _ in 0..100 {
+            let (mut p0, mut p1) = (1.0, z);
+            for k in 2..=n {
+                let p2 = ((2 * k - 1) as f64 * z * p1 - (k - 1) as f64 * p0) / k as f64;
+                p0 = p1;
+                p1 = p2;
+            }
+            dp = n as f64 * (z * p1 - p0) / (z * z - 1.0);
+            let dz = p1 / dp;
+            z -= dz;
+            if dz.abs() < 1e-16 {
+                break;
+            }
+        }
+        out.push((z, 2.0 / ((1.0 - z * z) * dp * dp)));
+    }
+    out
+}
+
+/// ∫ f over [a, b] by `panels` panels of the n-point rule.
+fn integrate(a: f64, b: f64, panels: usize, rule: &[(f64, f64)], f: &dyn Fn(f64) -> f64) -> f64 {
+    let h = (b - a) / panels as f64;
+    let mut s = 0.0;
+    for p in 0..panels {
+        let a0 = a + p as f64 * h;
+        for &(x, w) in rule {
+            s += 0.5 * h * w * f(a0 + 0.5 * h * (1.0 + x));
+        }
+    }
+    s
+}
+
+// ---------------------------------------------------------------------------------------------
+// 1. Stepped cantilever: EI_flap and GJ halve at mid-span.
+// ---------------------------------------------------------------------------------------------
+
+fn stepped_ei(y: f64) -> f64 {
+    if y < 0.5 * SPAN {
+        EI_FLAP
+    } else {
+        0.5 * EI_FLAP
+    }
+}
+
+fn stepped_gj(y: f64) -> f64 {
+    if y < 0.5 * SPAN {
+        GJ
+    } else {
+        0.5 * GJ
+    }
+}
+
+/// The stepped wing as a case file: `extends = "hale"`, a step is two rows at y = l/2.
+fn stepped_case(flap: usize, torsion: usize) -> Case {
+    let row = |y: f64, ei: f64, gj: f64| {
+        format!(
+            "  {{ y = {y:?}, chord = {CHORD:?}, elastic_axis = 0.4, cg_offset = 0.0, \
+             mass_per_length = {MASS:?}, torsional_inertia = {I_EA:?}, ei_flap = {ei:?}, \
+             ei_chord = {EI_CHORD:?}, gj = {gj:?} }},\n"
+        )
+    };
+    let h = 0.5 * SPAN;
+    let text = format!(
+        "extends = \"hale\"\nname = \"stepped\"\n[wing]\nspan = {SPAN:?}\nstations = [\n{}{}{}{}]\n\
+         [modes]\nflap = {flap}\nchord = 1\ntorsion = {torsion}\n",
+        row(0.0, EI_FLAP, GJ),
+        row(h, EI_FLAP, GJ),
+        row(h, 0.5 * EI_FLAP, 0.5 * GJ),
+        row(SPAN, 0.5 * EI_FLAP, 0.5 * GJ),
+    );
+    let c = case::resolve_str(&text).unwrap();
+    assert_eq!(c.wing.stations.len(), 4);
+    assert!(c.wing.ei_flap.is_none());
+    assert_eq!(c.structure.nonlinearity, Nonlinearity::Linear);
+    assert_eq!(c.environment.gravity, 0.0);
+    assert!(c.tip_body.is_none());
+    c
+}
+
+/// The model's K and M of the stepped wing are the integrals ∫EI Ψ″ᵢΨ″ⱼ, ∫GJ Θ′ᵢΘ′ⱼ, ∫m ΨᵢΨⱼ,
+/// ∫I Θᵢ Θⱼ of the step function, by an own composite Gauss rule split at the step.
+#[test]
+fn stepped_wing_matrices_are_the_integrals_of_the_step() {
+    seq();
+    let n = 12;
+    let s = Structure::new(&stepped_case(n, n)).unwrap();
+    let rule = gauss_legendre(16);
+    // 16 panels of 16 points per half: Ψ″₁₂ turns through β₁₂l ≈ 37 rad over the span, ≈ 1.2
+    // rad per panel, which a 16-point rule integrates to round-off.
+    let int = |f: &dyn Fn(f64) -> f64| {
+        integrate(0.0, 0.5 * SPAN, 16, &rule, f) + integrate(0.5 * SPAN, SPAN, 16, &rule, f)
+    };
+    let mut worst: f64 = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            let kw =
+                int(&|y| stepped_ei(y) * beam_shape(i, y, SPAN)[2] * beam_shape(j, y, SPAN)[2]);
+            let mw = int(&|y| MASS * beam_shape(i, y, SPAN)[0] * beam_shape(j, y, SPAN)[0]);
+            let kp = int(&|y| {
+                stepped_gj(y) * torsion_shape(i, y, SPAN)[1] * torsion_shape(j, y, SPAN)[1]
+            });
+            let mp = int(&|y| I_EA * torsion_shape(i, y, SPAN)[0] * torsion_shape(j, y, SPAN)[0]);
+            let (wi, wj, pi, pj) = (s.w_index(i), s.w_index(j), s.phi_index(i), s.phi_index(j));
+            // Relative to the diagonal scale √(AᵢᵢAⱼⱼ): off-diagonal entries of a uniform-mass
+            // block are zero analytically.
+            for (model, own, a, b) in [
+                (
+                    s.stiffness[(wi, wj)],
+                    kw,
+                    s.stiffness[(wi, wi)],
+                    s.stiffness[(wj, wj)],
+                ),
+                (s.mass[(wi, wj)], mw, s.mass[(wi, wi)], s.mass[(wj, wj)]),
+                (
+                    s.stiffness[(pi, pj)],
+                    kp,
+                    s.stiffness[(pi, pi)],
+                    s.stiffness[(pj, pj)],
+                ),
+                (s.mass[(pi, pj)], mp, s.mass[(pi, pi)], s.mass[(pj, pj)]),
+            ] {
+                worst = worst.max((model - own).abs() / (a * b).sqrt());
+            }
+        }
+    }
+    eprintln!("stepped wing: worst |K, M − own quadrature| / √(AᵢᵢAⱼⱼ) = {worst:.2e}");
+    // Both quadratures are exact to round-off (the model puts panel edges on the step too):
+    // what remains is the summation round-off of ~500 terms, ~1e-14; 1e-11 leaves margin for
+    // the evaluation of Ψ₁₂ (relative error ~1e-13 near the tip).
+    assert!(worst < 1e-11, "{worst:e}");
+}
+
+/// Flap and torsion frequencies of the stepped cantilever against a converged FE solve, and
+/// the algebraic convergence of the global cantilever-mode basis on it.
+#[test]
+fn stepped_cantilever_frequencies_converge_algebraically_to_fe() {
+    seq();
+    let m = |_: f64| MASS;
+    let i_ea = |_: f64| I_EA;
+    // FE references. Hermite cubics: eigenvalue error O(h⁴); linear torsion elements: O(h²),
+    // so Richardson (4ω_{2n} − ω_n)/3 leaves O(h⁴).
+    let (k, mm) = fe_bending(100, &stepped_ei, &m);
+    let flap100 = fe_frequencies(&k, &mm);
+    let (k, mm) = fe_bending(200, &stepped_ei, &m);
+    let flap = fe_frequencies(&k, &mm);
+    let (k, mm) = fe_torsion(200, &stepped_gj, &i_ea);
+    let tor200 = fe_frequencies(&k, &mm)[0];
+    let (k, mm) = fe_torsion(400, &stepped_gj, &i_ea);
+    let tor400 = fe_frequencies(&k, &mm)[0];
+    let torsion = (4.0 * tor400 - tor200) / 3.0;
+    // The FE values are converged: the 100 → 200 change bounds the 200-element error (÷ 15
+    // for an h⁴ error) and the Richardson correction is tiny. These margins are 3–4 orders
+    // below the Galerkin errors compared against below.
+    for r in 0..2 {
+        assert!(rel(flap100[r], flap[r]) < 1e-8, "FE flap {r} not converged");
+    }
+    assert!(rel(tor400, torsion) < 1e-5, "FE torsion not converged");
+    eprintln!(
+        "stepped FE: flap1 {:.10} flap2 {:.10} torsion1 {:.10} rad/s (Richardson change {:.1e})",
+        flap[0],
+        flap[1],
+        torsion,
+        rel(tor400, torsion)
+    );
+
+    let ns = [4usize, 6, 8, 10, 12];
+    let (mut e1, mut e2, mut et) = (Vec::new(), Vec::new(), Vec::new());
+    eprintln!("  N   flap1 (rad/s)   err        flap2 (rad/s)   err        torsion1 (rad/s) err");
+    let mut prev: Option<[f64; 3]> = None;
+    for &n in &ns {
+        let c = stepped_case(n, n);
+        let f = model_frequencies(&c, ModeKind::Flap);
+        let t = model_frequencies(&c, ModeKind::Torsion);
+        let row = [f[0], f[1], t[0]];
+        let refs = [flap[0], flap[1], torsion];
+        // Rayleigh–Ritz: upper bounds of the exact values (the FE values are within 1e-8 of
+        // those, above them too) and non-increasing in N (nested bases).
+        for r in 0..3 {
+            assert!(
+                row[r] > refs[r] * (1.0 - 1e-8),
+                "N {n} entry {r} below the FE value"
+            );
+            if let Some(p) = prev {
+                assert!(row[r] < p[r], "N {n} entry {r} did not decrease");
+            }
+        }
+        prev = Some(row);
+        e1.push(rel(f[0], flap[0]));
+        e2.push(rel(f[1], flap[1]));
+        et.push(rel(t[0], torsion));
+        eprintln!(
+            "  {n:2}  {:.10}  {:.3e}  {:.10}  {:.3e}  {:.10}  {:.3e}",
+            f[0],
+            e1.last().unwrap(),
+            f[1],
+            e2.last().unwrap(),
+            t[0],
+            et.last().unwrap()
+        );
+    }
+    let (p1, p2, pt) = (
+        fitted_rate(&ns, &e1),
+        fitted_rate(&ns, &e2),
+        fitted_rate(&ns, &et),
+    );
+    eprintln!(
+        "  fitted rate err ∝ N^-p: flap1 p = {p1:.2}, flap2 p = {p2:.2}, torsion1 p = {pt:.2}"
+    );
+    // Rate. At the step EI w″ is continuous, so w″ jumps by a finite J; integrating the
+    // Ψ-coefficients by parts four times leaves J Ψ′ⱼ(l/2)/βⱼ⁴ ~ j⁻³, so the energy of the
+    // best-approximation tail is Σ_{j>N} βⱼ⁴ cⱼ² ~ Σ j⁻² ~ 1/N, and the Ritz eigenvalue error,
+    // which is of the order of that energy, falls like N⁻¹ (same for the twist: φ′ jumps, sine
+    // coefficients ~ k⁻², tail Σ k²k⁻⁴ ~ 1/N). Spectral convergence would mean errors falling
+    // by orders of magnitude from N = 4 to 12 (p of 5 and more); p in [0.5, 2] is the
+    // algebraic rate 1 with room for the pre-asymptotic range of N = 4–12 (every second
+    // mode's Ψ′ⱼ(l/2) nearly vanishes at mid-span, so single steps of the table are uneven).
+    for (p, what) in [(p1, "flap1"), (p2, "flap2"), (pt, "torsion1")] {
+        assert!((0.5..=2.0).contains(&p), "{what}: rate {p}");
+    }
+    // Accuracy at N = 12: the 1/N law with a 2:1 step gives errors of order 1e-3 (the size
+    // of the effect of the step on the uniform basis, ~10 %, times the 1/N tail at N = 12);
+    // 1e-2 bounds it and still catches any error in the assembly of the step (a wing with
+    // the mean stiffness everywhere differs by ≈ 9 % in flap 1).
+    for (e, what) in [(&e1, "flap1"), (&e2, "flap2"), (&et, "torsion1")] {
+        assert!(e[e.len() - 1] < 1e-2, "{what}: {:e}", e[e.len() - 1]);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 2. Linearly tapered cantilever.
+// ---------------------------------------------------------------------------------------------
+
+/// EI and m fall linearly to half their root values at the tip; flap 1 against FE. The exact
+/// mode is smooth, but the uniform basis's fourth derivative at the root does not match
+/// (EI w⁗ = −2EI′w‴ there): the coefficients fall like j⁻⁵ and the eigenvalue error like N⁻⁵.
+#[test]
+fn tapered_cantilever_flap_frequency_matches_fe() {
+    seq();
+    let taper = |y: f64| 1.0 - 0.5 * y / SPAN;
+    let ei = |y: f64| EI_FLAP * taper(y);
+    let m = |y: f64| MASS * taper(y);
+    for ne in [25usize, 50, 100, 200, 400] {
+        let (k, mm) = fe_bending(ne, &ei, &m);
+        let f = fe_frequencies(&k, &mm);
+        let (k, mm) = fe_bending(ne, &|_| EI_FLAP, &|_| MASS);
+        let u = fe_frequencies(&k, &mm);
+        eprintln!(
+            "TMP ne {ne} taper {:.15} {:.15} uniform {:.15} {:.15}",
+            f[0], f[1], u[0], u[1]
+        );
+    }
+    let (k, mm) = fe_bending(100, &ei, &m);
+    let fe100 = fe_frequencies(&k, &mm)[0];
+    let (k, mm) = fe_bending(200, &ei, &m);
+    let fe = fe_frequencies(&k, &mm)[0];
+    eprintln!(
+        "tapered FE: 100 elements {fe100:.12}, 200 elements {fe:.12} rad/s (change {:.1e})",
+        rel(fe100, fe)
+    );
+    assert!(rel(fe100, fe) < 1e-9, "FE not converged");
+    let rows = vec![
+        station(0.0, MASS, I_EA, EI_FLAP, EI_CHORD, GJ),
+        station(SPAN, 0.5 * MASS, I_EA, 0.5 * EI_FLAP, EI_CHORD, GJ),
+    ];
+    // Uniform-wing reference: the taper must matter far more than the tolerance.
+    let uniform = 1.875_104_068_711_961_f64.powi(2) * (EI_FLAP / (MASS * SPAN.powi(4))).sqrt();
+    let mut errs = Vec::new();
+    for n in [4usize, 6, 8] {
+        let f = model_frequencies(&case_with_stations(rows.clone(), 1, n, 2), ModeKind::Flap)[0];
+        let e = rel(f, fe);
+        eprintln!("tapered: N {n} flap1 {f:.10} FE {fe:.10} rad/s rel err {e:.3e}");
+        assert!(f > fe * (1.0 - 1e-9), "Ritz upper bound");
+        errs.push(e);
+    }
+    eprintln!(
+        "tapered: uniform-wing flap1 {uniform:.6} rad/s ({:.1} % off)",
+        100.0 * rel(uniform, fe)
+    );
+    assert!(rel(uniform, fe) > 0.05);
+    assert!(errs[1] < errs[0] && errs[2] < errs[1]);
+    // With the N⁻⁵ rate the error at N = 8 is (4/8)⁵ ≈ 3 % of that at N = 4, which is itself
+    // at most of order (taper effect ≈ 10 %) × (higher-mode content of a mode-1 shape,
+    // ≲ 1e-3): 1e-5 at N = 8 bounds it, and is 4 orders of magnitude below the taper's effect.
+    assert!(errs[2] < 1e-5, "{:e}", errs[2]);
+}
+
+// ---------------------------------------------------------------------------------------------
+// 3. A point mass at mid-span.
+// ---------------------------------------------------------------------------------------------
+
+const PM_MASS: f64 = 0.6; // kg, a quarter of the wing's 2.4 kg
+const PM_PITCH: f64 = 0.01; // kg·m², a third of the wing's I_ea l = 0.03
+const PM_ROLL: f64 = 0.002; // kg·m²
+
+/// Flap 1 and torsion 1 of a uniform wing with a body at mid-span (d = 0) against FE with the
+/// mass and roll inertia lumped on the mid node's w and w′ and the pitch inertia on its φ.
+#[test]
+fn mid_span_point_mass_matches_fe_with_lumped_inertia() {
+    seq();
+    let ne = 200;
+    let mid = node_of(0.5 * SPAN, ne);
+    let (k, mut mm) = fe_bending(ne, &|_| EI_FLAP, &|_| MASS);
+    mm[(2 * mid - 2, 2 * mid - 2)] += PM_MASS;
+    mm[(2 * mid - 1, 2 * mid - 1)] += PM_ROLL;
+    let fe_flap = fe_frequencies(&k, &mm);
+    let (k2, mut mt) = fe_torsion(ne, &|_| GJ, &|_| I_EA);
+    mt[(mid - 1, mid - 1)] += PM_PITCH;
+    let fe_t200 = fe_frequencies(&k2, &mt)[0];
+    let (k4, mut mt4) = fe_torsion(2 * ne, &|_| GJ, &|_| I_EA);
+    mt4[(2 * mid - 1, 2 * mid - 1)] += PM_PITCH;
+    let fe_t400 = fe_frequencies(&k4, &mt4)[0];
+    let fe_tor = (4.0 * fe_t400 - fe_t200) / 3.0;
+    assert!(rel(fe_t400, fe_tor) < 1e-5);
+
+    let mut c = Case::builtin("hale").unwrap();
+    c.wing.span = SPAN;
+    c.wing.chord = Some(CHORD);
+    c.wing.elastic_axis = Some(0.4);
+    c.wing.cg_offset = Some(0.0);
+    c.wing.mass_per_length = Some(MASS);
+    c.wing.torsional_inertia = Some(I_EA);
+    c.wing.ei_flap = Some(EI_FLAP);
+    c.wing.ei_chord = Some(EI_CHORD);
+    c.wing.gj = Some(GJ);
+    c.structure.nonlinearity = Nonlinearity::Linear;
+    c.point_masses = vec![PointMass {
+        y: 0.5 * SPAN,
+        mass: PM_MASS,
+        cg_offset: 0.0,
+        pitch_inertia: PM_PITCH,
+        roll_inertia: PM_ROLL,
+        yaw_inertia: 0.0,
+    }];
+    c.modes.chord = 1;
+    let mut flap_err = Vec::new();
+    let mut tor_err = Vec::new();
+    for n in [6usize, 12] {
+        c.modes.flap = n;
+        c.modes.torsion = n;
+        let f = model_frequencies(&c, ModeKind::Flap)[0];
+        let t = model_frequencies(&c, ModeKind::Torsion)[0];
+        eprintln!(
+            "point mass: N {n}: flap1 {f:.10} (FE {:.10}, err {:.3e}), torsion1 {t:.10} (FE {fe_tor:.10}, err {:.3e}) rad/s",
+            fe_flap[0],
+            rel(f, fe_flap[0]),
+            rel(t, fe_tor)
+        );
+        assert!(f > fe_flap[0] * (1.0 - 1e-9) && t > fe_tor * (1.0 - 1e-8));
+        flap_err.push(rel(f, fe_flap[0]));
+        tor_err.push(rel(t, fe_tor));
+    }
+    assert!(flap_err[1] < flap_err[0] && tor_err[1] < tor_err[0]);
+    // Flap: the point mass makes the shear (w‴) jump, coefficients ~ j⁻⁴, eigenvalue error
+    // ~ N⁻³; the roll inertia makes w″ jump but its effect on flap 1 is ~ J_roll ψ′² / (M_w)
+    // ≈ 1e-3 of the mode's inertia, so its N⁻¹ part is ~1e-5 at N = 12. Torsion: the pitch
+    // inertia makes φ′ jump, N⁻¹, of order (its share of the inertia, ~0.5) × 1e-3 at N = 12.
+    // Tolerances 1e-3 (flap) and 1e-2 (torsion) bound these and are far below the bodies'
+    // effects (≈ 20 % and 25 %, checked below).
+    assert!(flap_err[1] < 1e-3, "{:e}", flap_err[1]);
+    assert!(tor_err[1] < 1e-2, "{:e}", tor_err[1]);
+    let bare_flap = 1.875_104_068_711_961_f64.powi(2) * (EI_FLAP / (MASS * SPAN.powi(4))).sqrt();
+    let bare_tor = PI / (2.0 * SPAN) * (GJ / I_EA).sqrt();
+    assert!(rel(bare_flap, fe_flap[0]) > 0.05 && rel(bare_tor, fe_tor) > 0.05);
+
+    // With a c.g. offset d the body's kinetic energy is ½M(ẇ − dφ̇)² + ½J_pφ̇² (spec §3.1):
+    // FE with that lumped 2 × 2 mass on (w, φ) of the mid node, coupled flap–torsion modes.
+    let d = 0.05;
+    c.point_masses[0].cg_offset = d;
+    c.modes.flap = 12;
+    c.modes.torsion = 12;
+    c.modes.chord = 0;
+    let (kb, mut mb) = fe_bending(ne, &|_| EI_FLAP, &|_| MASS);
+    mb[(2 * mid - 2, 2 * mid - 2)] += PM_MASS;
+    mb[(2 * mid - 1, 2 * mid - 1)] += PM_ROLL;
+    let (kt, mut mtt) = fe_torsion(ne, &|_| GJ, &|_| I_EA);
+    mtt[(mid - 1, mid - 1)] += PM_PITCH + PM_MASS * d * d;
+    let (kk, mut mc) = (block_diag(&kb, &kt), block_diag(&mb, &mtt));
+    let (iw, ip) = (2 * mid - 2, 2 * ne + mid - 1);
+    mc[(iw, ip)] -= PM_MASS * d;
+    mc[(ip, iw)] -= PM_MASS * d;
+    let fe_c = fe_frequencies(&kk, &mc);
+    let s = Structure::new(&c).unwrap();
+    let model = s.undeformed_frequencies();
+    for r in 0..3 {
+        eprintln!(
+            "point mass d = {d} m: mode {r} model {:.10} FE {:.10} rad/s err {:.3e}",
+            model[r],
+            fe_c[r],
+            rel(model[r], fe_c[r])
+        );
+        // Coupled modes carry the torsion error (N⁻¹, the pitch-inertia kink); FE linear
+        // torsion at 200 elements adds ≲ 3e-6. Same 1e-2 bound as torsion above.
+        assert!(rel(model[r], fe_c[r]) < 1e-2);
+        assert!(model[r] > fe_c[r] * (1.0 - 1e-5));
+    }
+    // The offset couples: the model's modes move the way the FE's do relative to d = 0.
+    let shift_fe = rel(fe_c[0], fe_flap[0]);
+    assert!(shift_fe > 1e-4, "offset has no effect: {shift_fe:e}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// 4. Static loads on a uniform and a stepped wing.
+// ---------------------------------------------------------------------------------------------
+
+/// β_j l (1-based j) by bisection of cos x + sech x on [(j − 1)π, jπ]: an own root finder.
+fn own_root(j: usize) -> f64 {
+    let f = |x: f64| x.cos() + 1.0 / x.cosh();
+    let (mut a, mut b) = ((j - 1) as f64 * PI + 1e-12, j as f64 * PI);
+    let fa = f(a);
+    assert!(fa * f(b) < 0.0);
+    for _ in 0..200 {
+        let c = 0.5 * (a + b);
+        if f(c) * fa > 0.0 {
+            a = c;
+        } else {
+            b = c;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// Tip values of the unit-mean-square clamped–free mode j (1-based) on span l, from
+/// cos L cosh L = −1 (L = β l, s = sign sin L = (−1)^(j+1)): Ψ(l) = 2s and
+/// Ψ′(l) = 2βs sinh L / (cosh L + s), free of cancellation.
+fn tip_values(j: usize, l: f64) -> (f64, f64) {
+    let bl = own_root(j);
+    let s = if j % 2 == 1 { 1.0 } else { -1.0 };
+    assert_eq!(s, bl.sin().signum());
+    (2.0 * s, 2.0 * (bl / l) * s * bl.sinh() / (bl.cosh() + s))
+}
+
+fn static_solution(case: &Case) -> (Structure, Vec<f64>) {
+    let s = Structure::new(case).unwrap();
+    let x = gravity_equilibrium(&s, &ModesSettings::default()).unwrap();
+    (s, x)
+}
+
+fn tip_load(load: Load) -> Vec<Load> {
+    vec![load]
+}
+
+fn load_at(y: f64) -> Load {
+    Load {
+        y,
+        flap_force: 0.0,
+        chord_force: 0.0,
+        twist_moment: 0.0,
+        flap_moment: 0.0,
+        chord_moment: 0.0,
+        follower: false,
+    }
+}
+
+/// Dead tip loads on the uniform wing: the model against the Euler–Bernoulli / St-Venant tip
+/// values, through the exact modal series of the uniform basis. For a uniform beam K is
+/// diagonal in Ψ (∫Ψ″ᵢΨ″ⱼ = βᵢ⁴ l δᵢⱼ) and Θ (∫Θ′ᵢΘ′ⱼ = kᵢ² l/2 δᵢⱼ), so the N-mode static
+/// answer is the N-term series, computed here from own roots; the full series sums to the
+/// beam-theory value, and the tail is the modal truncation error.
+#[test]
+fn dead_tip_loads_match_beam_theory_within_modal_truncation() {
+    seq();
+    let n = 12;
+    let l = SPAN;
+    let base = case_with_stations(uniform_rows(), n, n, n);
+    let solve = |ld: Load| {
+        let mut c = base.clone();
+        c.loads = tip_load(ld);
+        let (s, x) = static_solution(&c);
+        s.deflection_at(&x, l)
+    };
+    // Series fractions of the beam-theory values.
+    let mut force_sum = 0.0; // Σ Ψ(l)² / (βl)⁴ → 1/3
+    let mut moment_sum = 0.0; // Σ Ψ(l)Ψ′(l) l / (βl)⁴ → 1/2
+    for j in 1..=n {
+        let bl = own_root(j);
+        let (p, dp) = tip_values(j, l);
+        force_sum += p * p / bl.powi(4);
+        moment_sum += p * dp * l / bl.powi(4);
+    }
+    let twist_sum: f64 = (1..=n)
+        .map(|j| 8.0 / (((2 * j - 1) as f64) * PI).powi(2))
+        .sum(); // → 1
+    let cases: [(&str, Load, f64, f64); 5] = {
+        let (f, m, t) = (3.0, 2.0, 1.5);
+        [
+            (
+                "flap force",
+                Load {
+                    flap_force: f,
+                    ..load_at(l)
+                },
+                f * l.powi(3) / (3.0 * EI_FLAP),
+                force_sum * 3.0,
+            ),
+            (
+                "flap moment",
+                Load {
+                    flap_moment: m,
+                    ..load_at(l)
+                },
+                m * l * l / (2.0 * EI_FLAP),
+                moment_sum * 2.0,
+            ),
+            (
+                "chord force",
+                Load {
+                    chord_force: 40.0 * f,
+                    ..load_at(l)
+                },
+                40.0 * f * l.powi(3) / (3.0 * EI_CHORD),
+                force_sum * 3.0,
+            ),
+            (
+                "chord moment",
+                Load {
+                    chord_moment: 40.0 * m,
+                    ..load_at(l)
+                },
+                40.0 * m * l * l / (2.0 * EI_CHORD),
+                moment_sum * 2.0,
+            ),
+            (
+                "twist moment",
+                Load {
+                    twist_moment: t,
+                    ..load_at(l)
+                },
+                t * l / GJ,
+                twist_sum,
+            ),
+        ]
+    };
+    for (what, ld, beam, fraction) in cases {
+        let d = solve(ld);
+        let (model, others) = match what {
+            "flap force" | "flap moment" => (d.w, [d.v, d.phi]),
+            "chord force" | "chord moment" => (d.v, [d.w, d.phi]),
+            _ => (d.phi, [d.v, d.w]),
+        };
+        let trunc = 1.0 - fraction;
+        eprintln!(
+            "{what}: model {model:.12e} beam theory {beam:.12e} ratio {:.9} (N = {n} series \
+             truncation {trunc:.3e})",
+            model / beam
+        );
+        // The model is the N-term series: agreement to round-off of the solve (cond(K) ~
+        // (β₁₂/β₁)⁴ ≈ 1.5e5 times ε, and Newton's 1e-10 residual) — 1e-9.
+        assert!(
+            rel(model, fraction * beam) < 1e-9,
+            "{what}: {model} vs {}",
+            fraction * beam
+        );
+        // The truncation itself: small and of the predicted order — tip force ~ 4/(π⁴N³),
+        // tip moment ~ 4/(π³N²), twist ~ 2/(π²N) — so the model converges to beam theory.
+        let predicted = match what {
+            "flap force" | "chord force" => 4.0 / (PI.powi(4) * (n as f64).powi(3)),
+            "flap moment" | "chord moment" => 4.0 / (PI.powi(3) * (n as f64).powi(2)),
+            _ => 2.0 / (PI * PI * n as f64),
+        };
+        assert!(
+            trunc > 0.0 && trunc < 1.5 * predicted && trunc > 0.5 * predicted,
+            "{what}"
+        );
+        // Linear, uncoupled structure with c.g. on the EA: the other components stay 0.
+        for o in others {
+            assert!(o.abs() < 1e-12 * beam.abs(), "{what}: coupling {o}");
+        }
+    }
+}
+
+/// A tip force on the stepped wing: w_tip = F ∫(l − y)²/EI dy = F l³ (7/EI_in + 1/EI_out)/24
+/// (unit-load method). The model's compliance is a Ritz lower bound and converges like the
+/// frequencies (the w″ jump, N⁻¹) plus the shear-condition tail (N⁻³).
+#[test]
+fn stepped_tip_force_deflection_converges_from_below() {
+    seq();
+    let f = 2.0;
+    let l = SPAN;
+    let exact = f * l.powi(3) * (7.0 / EI_FLAP + 1.0 / (0.5 * EI_FLAP)) / 24.0;
+    let mut errs = Vec::new();
+    for n in [4usize, 8, 12] {
+        let mut c = stepped_case(n, 2);
+        c.loads = tip_load(Load {
+            flap_force: f,
+            ..load_at(l)
+        });
+        let (s, x) = static_solution(&c);
+        let w = s.deflection_at(&x, l).w;
+        eprintln!(
+            "stepped tip force: N {n}: w_tip {w:.10e} exact {exact:.10e} err {:.3e}",
+            rel(w, exact)
+        );
+        assert!(w < exact * (1.0 + 1e-12), "Ritz compliance bound");
+        errs.push(rel(w, exact));
+    }
+    assert!(errs[1] < errs[0] && errs[2] < errs[1]);
+    // The same error budget as the stepped frequencies (1/N, ~1e-3 at N = 12): 1e-2.
+    assert!(errs[2] < 1e-2, "{:e}", errs[2]);
+}
+
+// ---------------------------------------------------------------------------------------------
+// 5. The Hodges–Dowell coupling under a tip force.
+// ---------------------------------------------------------------------------------------------
+
+/// Quadratic structure, tip force Fw (flap) and Fv (chord) on the uniform `hale` wing.
+///
+/// Derivation. U₃ = ∫ΔEI φ v″w″ (spec §3.1, ΔEI = EI_v − EI_w, coupling scale 1), so the
+/// twist equation from δ(U₂ + U₃) = 0 for δφ (no twist load) is −GJφ″ + ΔEI v″w″ = 0 with
+/// φ(0) = 0 and GJφ′(l) = 0. At first order v″ = Fv(l − y)/EI_v and w″ = Fw(l − y)/EI_w
+/// (bending moment of a tip force), so GJφ″ = A(l − y)² with A = ΔEI Fw Fv/(EI_w EI_v):
+/// φ′ = −A(l − y)³/(3GJ) (φ′(l) = 0), φ = A[(l − y)⁴ − l⁴]/(12GJ), and
+/// φ(l) = −ΔEI Fw Fv l⁴/(12 GJ EI_w EI_v): nose down for Fw, Fv > 0 (U₃ < 0 for φ < 0 when
+/// v″w″ > 0). The model's tip twist over this, at loads s·(Fw, Fv), is 1 + (truncation) +
+/// O(s²) (the twist feeds back into v, w at third order).
+#[test]
+fn hodges_dowell_twist_under_tip_force_matches_perturbation_solution() {
+    seq();
+    let mut c = Case::builtin("hale").unwrap();
+    c.structure.nonlinearity = Nonlinearity::Quadratic;
+    c.structure.coupling_scale = 1.0;
+    c.modes.chord = 12;
+    c.modes.flap = 12;
+    c.modes.torsion = 12;
+    let (l, ei_w, ei_v, gj) = (
+        c.wing.span,
+        c.wing.ei_flap.unwrap(),
+        c.wing.ei_chord.unwrap(),
+        c.wing.gj.unwrap(),
+    );
+    let dei = ei_v - ei_w;
+    let (fw0, fv0) = (1.0, 8.0);
+    let predicted = |s: f64| -dei * (s * fw0) * (s * fv0) * l.powi(4) / (12.0 * gj * ei_w * ei_v);
+    let ratio = |s: f64| {
+        let mut c = c.clone();
+        c.loads = tip_load(Load {
+            flap_force: s * fw0,
+            chord_force: s * fv0,
+            ..load_at(l)
+        });
+        let (st, x) = static_solution(&c);
+        let d = st.deflection_at(&x, l);
+        (d.phi / predicted(s), d)
+    };
+    let levels = [1.0, 0.5, 0.25];
+    let r: Vec<f64> = levels.iter().map(|&s| ratio(s).0).collect();
+    for (s, ri) in levels.iter().zip(&r) {
+        let (_, d) = ratio(*s);
+        eprintln!(
+            "HD coupling: load × {s}: tip w {:.4e} m, v {:.4e} m, φ {:.6e} rad, predicted {:.6e}, ratio {ri:.8}",
+            d.w,
+            d.v,
+            d.phi,
+            predicted(*s)
+        );
+    }
+    // The sign is the derived one: nose down.
+    assert!(ratio(1.0).1.phi < 0.0);
+    // Small-load limit: the relative error falls as the load falls…
+    assert!((r[1] - 1.0).abs() < (r[0] - 1.0).abs() && (r[2] - 1.0).abs() < (r[1] - 1.0).abs());
+    // …like s² (third-order feedback): Richardson from s = 1, ½ gives the limit r₀; the
+    // s = ¼ point must sit on the same parabola (its deviation from r₀ a quarter of s = ½'s)
+    // to within the O(s⁴) remainder, i.e. to a few per cent of the s = ½ correction.
+    let r0 = (4.0 * r[1] - r[0]) / 3.0;
+    let q = (r[1] - r0) / (r[2] - r0);
+    eprintln!("HD coupling: Richardson limit r0 = {r0:.8}, (r(1/2) − r0)/(r(1/4) − r0) = {q:.4} (4 for s²)");
+    assert!((q - 4.0).abs() < 0.2, "{q}");
+    // The limit is the perturbation solution up to modal truncation. With 12 modes per
+    // direction: v, w of a tip force converge in energy like N⁻³ (the basis has Ψ‴(l) = 0 but
+    // the shear is not 0), and φ's sine coefficients fall like k⁻³ (GJφ″(0) = A l² ≠ 0 while
+    // Θ″ₖ(0) = 0), so the tip twist's tail is ~ Σ_{k>12} k⁻³ ~ 1/(2·12²) × (its k = 1 share)
+    // ≈ 3e-3 at most; allowed 5e-3.
+    assert!((r0 - 1.0).abs() < 5e-3, "{r0}");
+    // And the nonlinear correction is the size estimated for this wing: relative ~ |φ| ΔEI/EI
+    // × (force ratio) at the full load, ≲ 0.1, not the whole effect.
+    assert!((r[0] - r0).abs() < 0.1);
+}
+
+// ---------------------------------------------------------------------------------------------
+// 6. Follower loads.
+// ---------------------------------------------------------------------------------------------
+
+/// With no twist a follower flap force is the dead one (to round-off), also on the quadratic
+/// structure. With a twist moment T that twists the tip by φ_t, a follower flap force F turns
+/// with the section: in the wing's axes it is F cos φ_t along w and −F sin φ_t along v (the
+/// section's ê_w is −sin φ ê_v + cos φ ê_w, spec §1: nose up turns ê_v towards ê_w). On the
+/// linear structure the twist does not depend on F (a force on the EA has no twist moment),
+/// so the follower solution is the dead-load solutions rotated by φ_t exactly.
+#[test]
+fn follower_flap_force_is_the_dead_force_rotated_by_the_twist() {
+    seq();
+    let l = SPAN;
+    let n = 8;
+    let f = 3.0;
+    let mut base = case_with_stations(uniform_rows(), n, n, n);
+    base.structure.nonlinearity = Nonlinearity::Quadratic;
+    let tip = |c: &Case| {
+        let (s, x) = static_solution(c);
+        (s.deflection_at(&x, l), x)
+    };
+    // No twist: follower = dead.
+    let mut dead = base.clone();
+    dead.loads = tip_load(Load {
+        flap_force: f,
+        flap_moment: 0.4,
+        ..load_at(l)
+    });
+    let mut follow = dead.clone();
+    follow.loads[0].follower = true;
+    let ((dd, xd), (df, xf)) = (tip(&dead), tip(&follow));
+    let diff = xd
+        .iter()
+        .zip(&xf)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let scale = xd.iter().map(|a| a.abs()).fold(0.0, f64::max);
+    eprintln!(
+        "follower, no twist: max |X_dead − X_follower| / max |X| = {:.2e}",
+        diff / scale
+    );
+    // Both solves converge to the same point; the difference is Newton round-off (residual
+    // 1e-10 N against K ~ 1e2–1e6 N/m): 1e-12 of the coordinates.
+    assert!(diff <= 1e-12 * scale, "{diff:e}");
+    assert!(df.phi == 0.0 && dd.phi == 0.0);
+
+    // With twist, linear structure.
+    base.structure.nonlinearity = Nonlinearity::Linear;
+    let t = 1.2;
+    let with = |loads: Vec<Load>| {
+        let mut c = base.clone();
+        c.loads = loads;
+        tip(&c).0
+    };
+    let twist_only = with(vec![Load {
+        twist_moment: t,
+        ..load_at(l)
+    }]);
+    let flap_dead = with(vec![Load {
+        flap_force: f,
+        ..load_at(l)
+    }]);
+    let chord_unit = with(vec![Load {
+        chord_force: 1.0,
+        ..load_at(l)
+    }]);
+    let follower = with(vec![
+        Load {
+            twist_moment: t,
+            ..load_at(l)
+        },
+        Load {
+            flap_force: f,
+            follower: true,
+            ..load_at(l)
+        },
+    ]);
+    let phi = twist_only.phi;
+    let expect_w = f * phi.cos() * flap_dead.w / f;
+    let expect_v = -f * phi.sin() * chord_unit.v;
+    eprintln!(
+        "follower with twist φ_t = {phi:.6} rad: w {:.12e} (rotated dead {expect_w:.12e}), v {:.12e} \
+         (rotated dead {expect_v:.12e}); first order −F φ_t l³/(3EI_v) = {:.6e}",
+        follower.w,
+        follower.v,
+        -f * phi * l.powi(3) / (3.0 * EI_CHORD)
+    );
+    // The relation is exact in the model; 1e-9 is the solves' round-off.
+    assert!(rel(follower.phi, phi) < 1e-12);
+    assert!(rel(follower.w, expect_w) < 1e-9);
+    assert!(rel(follower.v, expect_v) < 1e-9);
+    // First order in φ_t, with beam theory for the chordwise compliance (N = 8 tip-force
+    // truncation 4/(π⁴N³) ≈ 1e-4): v = −F φ_t l³/(3EI_v) to O(φ_t²) + 1e-4.
+    let first = -f * phi * l.powi(3) / (3.0 * EI_CHORD);
+    assert!(rel(follower.v, first) < phi * phi + 2e-4);
+    // The turning is real: v is not 0 and has the sign of −φ_t.
+    assert!(follower.v * phi < 0.0);
+}
+
+/// tangent_stiffness is the Jacobian of elastic_force with follower loads present (all five
+/// components, at an inner station and at the tip) on the quadratic structure, at a twisted,
+/// bent state: central differences. The follower part, isolated as the difference to the
+/// same structure without followers, is checked on its own scale too.
+#[test]
+fn tangent_stiffness_with_followers_matches_finite_differences() {
+    seq();
+    let n = 6;
+    let mut c = case_with_stations(uniform_rows(), n, n, n);
+    c.structure.nonlinearity = Nonlinearity::Quadratic;
+    let mut bare = c.clone();
+    c.loads = vec![
+        Load {
+            flap_force: 3.0,
+            chord_force: -2.0,
+            twist_moment: 0.7,
+            flap_moment: 1.1,
+            chord_moment: -0.9,
+            follower: true,
+            ..load_at(SPAN)
+        },
+        Load {
+            flap_force: -1.5,
+            chord_force: 4.0,
+            flap_moment: 0.5,
+            chord_moment: 0.8,
+            follower: true,
+            ..load_at(0.6 * SPAN)
+        },
+        Load {
+            flap_force: 10.0,
+            ..load_at(0.3 * SPAN)
+        },
+    ];
+    bare.loads = vec![load_at(SPAN)];
+    let s = Structure::new(&c).unwrap();
+    let s0 = Structure::new(&bare).unwrap();
+    let nn = s.n_coords();
+    // A state with tip sag ~ 5 cm, chordwise ~ 5 mm and tip twist ~ 0.2 rad, all coordinates
+    // non-zero.
+    let mut x = vec![0.0; nn];
+    for j in 0..n {
+        let sign = if j % 2 == 0 { 1.0 } else { -0.7 };
+        x[s.v_index(j)] = 2e-3 * sign / (1.0 + j as f64);
+        x[s.w_index(j)] = 2e-2 * sign / (1.0 + j as f64).powi(2);
+        x[s.phi_index(j)] = 0.15 * sign / (1.0 + 2.0 * j as f64);
+    }
+    let tip_phi = s.deflection_at(&x, SPAN).phi;
+    assert!(tip_phi.abs() > 0.1);
+    let mut kt = Mat::<f64>::zeros(nn, nn);
+    let mut k0 = Mat::<f64>::zeros(nn, nn);
+    s.tangent_stiffness(&x, kt.as_mut());
+    s0.tangent_stiffness(&x, k0.as_mut());
+    let force = |st: &Structure, x: &[f64]| {
+        let mut out = vec![0.0; nn];
+        st.elastic_force(x, &mut out);
+        out
+    };
+    let mut worst_total: f64 = 0.0;
+    let mut worst_follow: f64 = 0.0;
+    let follow_scale = (0..nn)
+        .flat_map(|i| (0..nn).map(move |j| (i, j)))
+        .map(|(i, j)| (kt[(i, j)] - k0[(i, j)]).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        follow_scale > 0.5,
+        "the followers contribute: {follow_scale}"
+    );
+    for j in 0..nn {
+        // Step 1e-5 of the coordinate's size: the truncation error h²/6 f‴ (f is a cubic in
+        // the bending coordinates and sin/cos of φ) is ~1e-10 relative, the round-off
+        // ε|f|/h ~ 1e-11 relative.
+        let h = 1e-5 * x[j].abs();
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[j] += h;
+        xm[j] -= h;
+        let (fp, fm) = (force(&s, &xp), force(&s, &xm));
+        let (gp, gm) = (force(&s0, &xp), force(&s0, &xm));
+        let col_scale = (0..nn).map(|i| kt[(i, j)].abs()).fold(0.0, f64::max);
+        for i in 0..nn {
+            let fd = (fp[i] - fm[i]) / (2.0 * h);
+            let fd_follow = fd - (gp[i] - gm[i]) / (2.0 * h);
+            worst_total = worst_total.max((fd - kt[(i, j)]).abs() / col_scale);
+            worst_follow =
+                worst_follow.max((fd_follow - (kt[(i, j)] - k0[(i, j)])).abs() / follow_scale);
+        }
+    }
+    eprintln!(
+        "follower tangent: worst |FD − K_t| / column max {worst_total:.2e}; follower part / its \
+         max {worst_follow:.2e} (follower entries up to {follow_scale:.3} N)"
+    );
+    // Relative tolerance 1e-6 (the brief's): the FD error estimate above is ~1e-10.
+    assert!(worst_total < 1e-6, "{worst_total:e}");
+    // The follower part against its own, much smaller scale: its FD is the difference of two
+    // FDs of forces ~1e3 larger, so its round-off is ~1e3 × 1e-11; 1e-6 still holds.
+    assert!(worst_follow < 1e-6, "{worst_follow:e}");
+    // Not symmetric (followers are not conservative) — the FD agrees, so this is the load's
+    // property, not an assembly error.
+    let asym = (0..nn)
+        .flat_map(|i| (0..nn).map(move |j| (i, j)))
+        .map(|(i, j)| (kt[(i, j)] - kt[(j, i)]).abs())
+        .fold(0.0, f64::max);
+    assert!(asym > 1e-3 * follow_scale);
+}
