@@ -105,13 +105,7 @@ fn hb_and_march_agree_with_the_table_and_the_point_mass() {
     assert!(t.tip_body.is_none() && t.point_masses.len() == 1);
     let rel = 1e-9;
     assert_same(&job("modes", &[]), &c, &t, rel, "modes, point mass");
-    assert_same(
-        &job("hb", &[("speeds", "30:34:2".into())]),
-        &c,
-        &t,
-        rel,
-        "hb",
-    );
+    assert_same(&job("hb", &[("speeds", "30:34".into())]), &c, &t, rel, "hb");
     assert_same(
         &job("march", &[("speed", 36.0.into()), ("duration", 1.0.into())]),
         &c,
@@ -151,4 +145,79 @@ fn a_station_file_reads_as_the_inline_rows() {
     // The resolved case holds the rows inline and reads back to itself.
     let back = case::resolve_str(&c.to_toml()).unwrap();
     assert_eq!(back.wing.stations, c.wing.stations);
+}
+
+/// The Pazy wing's published beam tables (`../shared/data/pazy/`, read in place when present,
+/// never copied): its station table (with the ignored `ea` and `tension_centre_offset_m`
+/// columns) and its point masses give the data set's independent finite-element frequencies
+/// (flap 1, flap 2, torsion 1: 4.175 / 28.390 / 41.890 Hz) within 2 % — the tolerance covers
+/// what this beam leaves out and the FE model has: the spanwise c.g. offsets of the lumps and
+/// the torsion–flap coupling K23 of the tip element. Skipped (passes) without the folder.
+#[test]
+fn the_pazy_tables_give_their_published_frequencies() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/pazy");
+    let (stations, masses) = (
+        root.join("wing_stations.csv"),
+        root.join("point_masses.csv"),
+    );
+    if !stations.exists() || !masses.exists() {
+        eprintln!(
+            "the Pazy tables are not present at {}: skipped",
+            root.display()
+        );
+        return;
+    }
+    let mut text = format!(
+        "extends = \"hale\"\nname = \"pazy\"\n[wing]\nspan = 0.549843728\nstations_file = {:?}\n\
+         [environment]\ngravity = 0.0\n[modes]\nflap = 8\nchord = 2\ntorsion = 4\n",
+        stations.display().to_string()
+    );
+    let table = std::fs::read_to_string(&masses).unwrap();
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        if f[col("include")] != "yes" {
+            continue;
+        }
+        text.push_str(&format!(
+            "[[point_masses]]\ny = {}\nmass = {}\ncg_offset = {}\npitch_inertia = {}\n\
+             roll_inertia = {}\nyaw_inertia = {}\n",
+            f[col("y_m")],
+            f[col("mass_kg")],
+            f[col("cg_offset_chord_m")],
+            f[col("pitch_inertia")],
+            f[col("roll_inertia")],
+            f[col("yaw_inertia")],
+        ));
+    }
+    let c = case::resolve_str(&text).unwrap();
+    assert_eq!(c.wing.stations.len(), 30);
+    assert_eq!(c.point_masses.len(), 4);
+    let out = job("modes", &[]).run(&c, &Context::none()).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&out.to_json()).unwrap();
+    let modes = json["modes"].as_array().unwrap();
+    let nth = |kind: &str, n: usize| {
+        modes
+            .iter()
+            .filter(|m| m["kind"] == kind)
+            .nth(n)
+            .and_then(|m| m["frequency_hz"].as_f64())
+            .unwrap()
+    };
+    for (what, ours, fe) in [
+        ("flap 1", nth("flap", 0), 4.175),
+        ("flap 2", nth("flap", 1), 28.390),
+        ("torsion 1", nth("torsion", 0), 41.890),
+    ] {
+        eprintln!(
+            "Pazy {what}: {ours:.3} Hz, FE {fe} Hz ({:+.2} %)",
+            100.0 * (ours / fe - 1.0)
+        );
+        assert!(
+            (ours / fe - 1.0).abs() < 0.02,
+            "{what}: {ours} Hz against {fe} Hz"
+        );
+    }
 }

@@ -34,7 +34,6 @@ const EI_FLAP: f64 = 240.0; // N·m² (root side of the step)
 const EI_CHORD: f64 = 2.4e4; // N·m²
 const GJ: f64 = 90.0; // N·m² (root side of the step)
 
-#[allow(clippy::too_many_arguments)]
 fn station(y: f64, m: f64, i_ea: f64, ei_flap: f64, ei_chord: f64, gj: f64) -> Station {
     Station {
         y,
@@ -122,6 +121,17 @@ const GL4: [(f64, f64); 4] = [
     (0.669_990_521_792_428_1, 0.326_072_577_431_273_1),
     (0.930_568_155_797_026_3, 0.173_927_422_568_726_9),
 ];
+
+/// Hermite elements of the reference solves. Not more: the assembled stiffness has entries
+/// ~EI/h³ while the lowest eigenvalue is ~EI/l⁴, so the rounding of the entries alone
+/// perturbs ω₁ by up to ~ε(l/h)⁴ relative. Measured on the uniform beam against the exact
+/// β₁l: 50 elements are within 1.4e-9 (discretisation, h⁴), 100 within 8e-10, 200 within
+/// 2e-9 and 400 only 1e-7 (round-off).
+const FE_BEND: usize = 100;
+/// The coarse mesh that shows the reference converged (h⁴: its error is ~15× FE_BEND's).
+const FE_COARSE: usize = 50;
+/// Linear torsion elements (condition ~ne², no such round-off): Richardson of 200 and 400.
+const FE_TORSION: usize = 200;
 
 /// Hermite cubic Euler–Bernoulli cantilever, `ne` equal elements, clamped at y = 0. Free
 /// DOFs (w_k, w′_k) of nodes k = 1..=ne at 2(k − 1), 2(k − 1) + 1.
@@ -221,8 +231,8 @@ fn block_diag(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
 
 /// ω (rad/s), ascending, of K x = ω² M x. Solved as the flexibility problem
 /// L⁻¹ M L⁻ᵀ z = ω⁻² z with K = L Lᵀ: a dense symmetric solver's absolute error is ε times the
-/// largest eigenvalue, so the low frequencies come out with relative error ~ε (the stiffness
-/// form K̃ = L_M⁻¹ K L_M⁻ᵀ of a 400-DOF Hermite mesh spans 10¹¹ and would lose 5 digits on ω₁).
+/// largest eigenvalue, which here is 1/ω₁², so the low frequencies keep their relative
+/// accuracy (the stiffness form L_M⁻¹ K L_M⁻ᵀ loses it in proportion to ω_max²/ω₁² ~ 1e10).
 fn fe_frequencies(k: &Mat<f64>, m: &Mat<f64>) -> Vec<f64> {
     let n = k.nrows();
     let l = k.llt(Side::Lower).expect("FE stiffness SPD").L().to_owned();
@@ -353,6 +363,16 @@ fn stepped_wing_matrices_are_the_integrals_of_the_step() {
     let n = 12;
     let s = Structure::new(&stepped_case(n, n)).unwrap();
     let rule = gauss_legendre(16);
+    // The own rule is exact for polynomials of degree ≤ 31 on [−1, 1].
+    for k in 0..32 {
+        let q: f64 = rule.iter().map(|(x, w)| w * x.powi(k)).sum();
+        let exact = if k % 2 == 0 {
+            2.0 / (k + 1) as f64
+        } else {
+            0.0
+        };
+        assert!((q - exact).abs() < 1e-14, "x^{k}");
+    }
     // 16 panels of 16 points per half: Ψ″₁₂ turns through β₁₂l ≈ 37 rad over the span, ≈ 1.2
     // rad per panel, which a 16-point rule integrates to round-off.
     let int = |f: &dyn Fn(f64) -> f64| {
@@ -407,20 +427,21 @@ fn stepped_cantilever_frequencies_converge_algebraically_to_fe() {
     let i_ea = |_: f64| I_EA;
     // FE references. Hermite cubics: eigenvalue error O(h⁴); linear torsion elements: O(h²),
     // so Richardson (4ω_{2n} − ω_n)/3 leaves O(h⁴).
-    let (k, mm) = fe_bending(100, &stepped_ei, &m);
-    let flap100 = fe_frequencies(&k, &mm);
-    let (k, mm) = fe_bending(200, &stepped_ei, &m);
+    let (k, mm) = fe_bending(FE_COARSE, &stepped_ei, &m);
+    let coarse = fe_frequencies(&k, &mm);
+    let (k, mm) = fe_bending(FE_BEND, &stepped_ei, &m);
     let flap = fe_frequencies(&k, &mm);
-    let (k, mm) = fe_torsion(200, &stepped_gj, &i_ea);
+    let (k, mm) = fe_torsion(FE_TORSION, &stepped_gj, &i_ea);
     let tor200 = fe_frequencies(&k, &mm)[0];
-    let (k, mm) = fe_torsion(400, &stepped_gj, &i_ea);
+    let (k, mm) = fe_torsion(2 * FE_TORSION, &stepped_gj, &i_ea);
     let tor400 = fe_frequencies(&k, &mm)[0];
     let torsion = (4.0 * tor400 - tor200) / 3.0;
-    // The FE values are converged: the 100 → 200 change bounds the 200-element error (÷ 15
-    // for an h⁴ error) and the Richardson correction is tiny. These margins are 3–4 orders
-    // below the Galerkin errors compared against below.
+    // The FE values are converged: the 50 → 100 change bounds the 100-element error (÷ 15
+    // for an h⁴ error; flap 2 has (β₂/β₁)⁴ ≈ 40 times flap 1's) and the Richardson
+    // correction of the torsion is 1e-6. These margins are 3 orders below the Galerkin errors
+    // compared against below.
     for r in 0..2 {
-        assert!(rel(flap100[r], flap[r]) < 1e-8, "FE flap {r} not converged");
+        assert!(rel(coarse[r], flap[r]) < 1e-7, "FE flap {r} not converged");
     }
     assert!(rel(tor400, torsion) < 1e-5, "FE torsion not converged");
     eprintln!(
@@ -479,19 +500,29 @@ fn stepped_cantilever_frequencies_converge_algebraically_to_fe() {
     // best-approximation tail is Σ_{j>N} βⱼ⁴ cⱼ² ~ Σ j⁻² ~ 1/N, and the Ritz eigenvalue error,
     // which is of the order of that energy, falls like N⁻¹ (same for the twist: φ′ jumps, sine
     // coefficients ~ k⁻², tail Σ k²k⁻⁴ ~ 1/N). Spectral convergence would mean errors falling
-    // by orders of magnitude from N = 4 to 12 (p of 5 and more); p in [0.5, 2] is the
-    // algebraic rate 1 with room for the pre-asymptotic range of N = 4–12 (every second
+    // by orders of magnitude from N = 4 to 12 (p of 5 and more, and growing); [0.7, 1.5] is
+    // the algebraic rate 1 with room for the pre-asymptotic range N = 4–12 (every second
     // mode's Ψ′ⱼ(l/2) nearly vanishes at mid-span, so single steps of the table are uneven).
     for (p, what) in [(p1, "flap1"), (p2, "flap2"), (pt, "torsion1")] {
-        assert!((0.5..=2.0).contains(&p), "{what}: rate {p}");
+        assert!((0.7..=1.5).contains(&p), "{what}: rate {p}");
     }
     // Accuracy at N = 12: the 1/N law with a 2:1 step gives errors of order 1e-3 (the size
     // of the effect of the step on the uniform basis, ~10 %, times the 1/N tail at N = 12);
-    // 1e-2 bounds it and still catches any error in the assembly of the step (a wing with
-    // the mean stiffness everywhere differs by ≈ 9 % in flap 1).
+    // 1e-2 bounds it and still catches an error in the assembly of the step: a uniform wing
+    // of the mean stiffness (exact β₁l, (π/2l)) is further off than that.
     for (e, what) in [(&e1, "flap1"), (&e2, "flap2"), (&et, "torsion1")] {
         assert!(e[e.len() - 1] < 1e-2, "{what}: {:e}", e[e.len() - 1]);
     }
+    let mean_flap =
+        1.875_104_068_711_961_f64.powi(2) * (0.75 * EI_FLAP / (MASS * SPAN.powi(4))).sqrt();
+    let mean_tor = PI / (2.0 * SPAN) * (0.75 * GJ / I_EA).sqrt();
+    eprintln!(
+        "  mean-stiffness uniform wing: flap1 {mean_flap:.6} ({:.1} % off), torsion1 \
+         {mean_tor:.6} ({:.1} % off) rad/s",
+        100.0 * rel(mean_flap, flap[0]),
+        100.0 * rel(mean_tor, torsion)
+    );
+    assert!(rel(mean_flap, flap[0]) > 0.05 && rel(mean_tor, torsion) > 0.05);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -507,25 +538,17 @@ fn tapered_cantilever_flap_frequency_matches_fe() {
     let taper = |y: f64| 1.0 - 0.5 * y / SPAN;
     let ei = |y: f64| EI_FLAP * taper(y);
     let m = |y: f64| MASS * taper(y);
-    for ne in [25usize, 50, 100, 200, 400] {
-        let (k, mm) = fe_bending(ne, &ei, &m);
-        let f = fe_frequencies(&k, &mm);
-        let (k, mm) = fe_bending(ne, &|_| EI_FLAP, &|_| MASS);
-        let u = fe_frequencies(&k, &mm);
-        eprintln!(
-            "TMP ne {ne} taper {:.15} {:.15} uniform {:.15} {:.15}",
-            f[0], f[1], u[0], u[1]
-        );
-    }
-    let (k, mm) = fe_bending(100, &ei, &m);
-    let fe100 = fe_frequencies(&k, &mm)[0];
-    let (k, mm) = fe_bending(200, &ei, &m);
+    let (k, mm) = fe_bending(FE_COARSE, &ei, &m);
+    let coarse = fe_frequencies(&k, &mm)[0];
+    let (k, mm) = fe_bending(FE_BEND, &ei, &m);
     let fe = fe_frequencies(&k, &mm)[0];
     eprintln!(
-        "tapered FE: 100 elements {fe100:.12}, 200 elements {fe:.12} rad/s (change {:.1e})",
-        rel(fe100, fe)
+        "tapered FE: {FE_COARSE} elements {coarse:.12}, {FE_BEND} elements {fe:.12} rad/s (change {:.1e})",
+        rel(coarse, fe)
     );
-    assert!(rel(fe100, fe) < 1e-9, "FE not converged");
+    // h⁴ convergence: the 100-element error is the 50 → 100 change / 15; 1e-8 bounds it by
+    // 1e-9, orders below the Galerkin errors it is compared with.
+    assert!(rel(coarse, fe) < 1e-8, "FE not converged");
     let rows = vec![
         station(0.0, MASS, I_EA, EI_FLAP, EI_CHORD, GJ),
         station(SPAN, 0.5 * MASS, I_EA, 0.5 * EI_FLAP, EI_CHORD, GJ),
@@ -546,10 +569,16 @@ fn tapered_cantilever_flap_frequency_matches_fe() {
     );
     assert!(rel(uniform, fe) > 0.05);
     assert!(errs[1] < errs[0] && errs[2] < errs[1]);
-    // With the N⁻⁵ rate the error at N = 8 is (4/8)⁵ ≈ 3 % of that at N = 4, which is itself
-    // at most of order (taper effect ≈ 10 %) × (higher-mode content of a mode-1 shape,
-    // ≲ 1e-3): 1e-5 at N = 8 bounds it, and is 4 orders of magnitude below the taper's effect.
-    assert!(errs[2] < 1e-5, "{:e}", errs[2]);
+    // Rate: N⁻⁵ predicted (above); the local rates of 4 → 6 → 8 must be well above the N⁻¹
+    // of a non-smooth wing — asserted > 3.5, room for the pre-asymptotic N = 4.
+    let p46 = (errs[0] / errs[1]).ln() / (6.0f64 / 4.0).ln();
+    let p68 = (errs[1] / errs[2]).ln() / (8.0f64 / 6.0).ln();
+    eprintln!("tapered: local rates p(4→6) = {p46:.2}, p(6→8) = {p68:.2} (N⁻⁵ predicted)");
+    assert!(p46 > 3.5 && p68 > 3.5, "{p46} {p68}");
+    // Size: the taper's effect is 18.5 % of ω₁; the part the first mode of a uniform beam
+    // cannot represent is second order in it, a few 1e-4 at most at N = 1, then (1/N)⁵ from
+    // N ≈ 2: ≲ 1e-4 · (2/8)⁵ ≈ 1e-7 at N = 8, bounded by 1e-6 (3 orders above the FE error).
+    assert!(errs[2] < 1e-6, "{:e}", errs[2]);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -560,25 +589,51 @@ const PM_MASS: f64 = 0.6; // kg, a quarter of the wing's 2.4 kg
 const PM_PITCH: f64 = 0.01; // kg·m², a third of the wing's I_ea l = 0.03
 const PM_ROLL: f64 = 0.002; // kg·m²
 
+/// FE of the uniform test wing with the body at mid-span: Hermite bending (FE_BEND elements)
+/// ⊕ linear torsion (`nt` elements), the body lumped at the mid nodes with the kinetic energy
+/// ½M(ẇ − dφ̇)² + ½J_pφ̇² + ½J_roll ẇ′² (spec §3.1, §3.5): M on w, J_roll on w′,
+/// J_p + M d² on φ and −M d between w and φ.
+fn fe_with_body(nt: usize, d: f64) -> Vec<f64> {
+    let (kb, mut mb) = fe_bending(FE_BEND, &|_| EI_FLAP, &|_| MASS);
+    let (kt, mut mt) = fe_torsion(nt, &|_| GJ, &|_| I_EA);
+    let (mw, mp) = (node_of(0.5 * SPAN, FE_BEND), node_of(0.5 * SPAN, nt));
+    let (iw, islope) = (2 * mw - 2, 2 * mw - 1);
+    mb[(iw, iw)] += PM_MASS;
+    mb[(islope, islope)] += PM_ROLL;
+    mt[(mp - 1, mp - 1)] += PM_PITCH + PM_MASS * d * d;
+    let (k, mut m) = (block_diag(&kb, &kt), block_diag(&mb, &mt));
+    let ip = 2 * FE_BEND + mp - 1;
+    m[(iw, ip)] -= PM_MASS * d;
+    m[(ip, iw)] -= PM_MASS * d;
+    fe_frequencies(&k, &m)
+}
+
+/// FE torsion alone with the pitch inertia at mid-span, Richardson of `nt` and 2`nt`.
+fn fe_torsion_with_body(nt: usize) -> f64 {
+    let one = |n: usize| {
+        let (k, mut m) = fe_torsion(n, &|_| GJ, &|_| I_EA);
+        let mp = node_of(0.5 * SPAN, n);
+        m[(mp - 1, mp - 1)] += PM_PITCH;
+        fe_frequencies(&k, &m)[0]
+    };
+    let (a, b) = (one(nt), one(2 * nt));
+    let r = (4.0 * b - a) / 3.0;
+    assert!(rel(b, r) < 1e-5, "FE torsion not converged");
+    r
+}
+
 /// Flap 1 and torsion 1 of a uniform wing with a body at mid-span (d = 0) against FE with the
-/// mass and roll inertia lumped on the mid node's w and w′ and the pitch inertia on its φ.
+/// mass and roll inertia lumped on the mid node's w and w′ and the pitch inertia on its φ;
+/// then with a c.g. offset, the coupled modes.
 #[test]
 fn mid_span_point_mass_matches_fe_with_lumped_inertia() {
     seq();
-    let ne = 200;
-    let mid = node_of(0.5 * SPAN, ne);
-    let (k, mut mm) = fe_bending(ne, &|_| EI_FLAP, &|_| MASS);
-    mm[(2 * mid - 2, 2 * mid - 2)] += PM_MASS;
-    mm[(2 * mid - 1, 2 * mid - 1)] += PM_ROLL;
-    let fe_flap = fe_frequencies(&k, &mm);
-    let (k2, mut mt) = fe_torsion(ne, &|_| GJ, &|_| I_EA);
-    mt[(mid - 1, mid - 1)] += PM_PITCH;
-    let fe_t200 = fe_frequencies(&k2, &mt)[0];
-    let (k4, mut mt4) = fe_torsion(2 * ne, &|_| GJ, &|_| I_EA);
-    mt4[(2 * mid - 1, 2 * mid - 1)] += PM_PITCH;
-    let fe_t400 = fe_frequencies(&k4, &mt4)[0];
-    let fe_tor = (4.0 * fe_t400 - fe_t200) / 3.0;
-    assert!(rel(fe_t400, fe_tor) < 1e-5);
+    let (kb, mut mb) = fe_bending(FE_BEND, &|_| EI_FLAP, &|_| MASS);
+    let mid = node_of(0.5 * SPAN, FE_BEND);
+    mb[(2 * mid - 2, 2 * mid - 2)] += PM_MASS;
+    mb[(2 * mid - 1, 2 * mid - 1)] += PM_ROLL;
+    let fe_flap = fe_frequencies(&kb, &mb)[0];
+    let fe_tor = fe_torsion_with_body(FE_TORSION);
 
     let mut c = Case::builtin("hale").unwrap();
     c.wing.span = SPAN;
@@ -608,62 +663,80 @@ fn mid_span_point_mass_matches_fe_with_lumped_inertia() {
         let f = model_frequencies(&c, ModeKind::Flap)[0];
         let t = model_frequencies(&c, ModeKind::Torsion)[0];
         eprintln!(
-            "point mass: N {n}: flap1 {f:.10} (FE {:.10}, err {:.3e}), torsion1 {t:.10} (FE {fe_tor:.10}, err {:.3e}) rad/s",
-            fe_flap[0],
-            rel(f, fe_flap[0]),
+            "point mass: N {n}: flap1 {f:.10} (FE {fe_flap:.10}, err {:.3e}), torsion1 {t:.10} \
+             (FE {fe_tor:.10}, err {:.3e}) rad/s",
+            rel(f, fe_flap),
             rel(t, fe_tor)
         );
-        assert!(f > fe_flap[0] * (1.0 - 1e-9) && t > fe_tor * (1.0 - 1e-8));
-        flap_err.push(rel(f, fe_flap[0]));
+        // Ritz upper bounds (FE within 1e-9 and 1e-6 of exact, from above as well).
+        assert!(f > fe_flap * (1.0 - 1e-9) && t > fe_tor * (1.0 - 1e-8));
+        flap_err.push(rel(f, fe_flap));
         tor_err.push(rel(t, fe_tor));
     }
     assert!(flap_err[1] < flap_err[0] && tor_err[1] < tor_err[0]);
-    // Flap: the point mass makes the shear (w‴) jump, coefficients ~ j⁻⁴, eigenvalue error
-    // ~ N⁻³; the roll inertia makes w″ jump but its effect on flap 1 is ~ J_roll ψ′² / (M_w)
-    // ≈ 1e-3 of the mode's inertia, so its N⁻¹ part is ~1e-5 at N = 12. Torsion: the pitch
-    // inertia makes φ′ jump, N⁻¹, of order (its share of the inertia, ~0.5) × 1e-3 at N = 12.
-    // Tolerances 1e-3 (flap) and 1e-2 (torsion) bound these and are far below the bodies'
-    // effects (≈ 20 % and 25 %, checked below).
-    assert!(flap_err[1] < 1e-3, "{:e}", flap_err[1]);
+    // Rates: the point mass makes the shear EI w‴ jump (w″ stays continuous): coefficients
+    // ~ j⁻⁴, eigenvalue error ~ N⁻³, so 6 → 12 must gain ≳ 2³/2 = 4 (allowing for the
+    // parity of Ψⱼ(l/2)); the roll inertia (a concentrated moment J_roll ω² w′) makes w″ jump,
+    // an N⁻¹ part, but weighted by J_roll w′² / ∫m w² ≈ 1e-3 of the mode's inertia. The pitch
+    // inertia makes GJφ′ jump: N⁻¹, so 6 → 12 gains ≈ 2.
+    let (gain_f, gain_t) = (flap_err[0] / flap_err[1], tor_err[0] / tor_err[1]);
+    eprintln!(
+        "point mass: error ratio N 6/12: flap {gain_f:.2} (N⁻³: 8), torsion {gain_t:.2} (N⁻¹: 2)"
+    );
+    assert!(gain_f > 4.0, "{gain_f}");
+    assert!((1.5..3.0).contains(&gain_t), "{gain_t}");
+    // Size at N = 12: flap ~ (mass share ≈ 0.5 of the mode's inertia) × N⁻³-tail (≈ 1e-5
+    // at 12) → ≤ 1e-5; torsion ~ (pitch share ≈ 0.5) × 1/N-tail (≈ 1e-3 × 12/N…) ≤ 1e-2. Both
+    // are orders below the bodies' effects on the frequencies (≈ 5–25 %, checked).
+    assert!(flap_err[1] < 1e-5, "{:e}", flap_err[1]);
     assert!(tor_err[1] < 1e-2, "{:e}", tor_err[1]);
     let bare_flap = 1.875_104_068_711_961_f64.powi(2) * (EI_FLAP / (MASS * SPAN.powi(4))).sqrt();
     let bare_tor = PI / (2.0 * SPAN) * (GJ / I_EA).sqrt();
-    assert!(rel(bare_flap, fe_flap[0]) > 0.05 && rel(bare_tor, fe_tor) > 0.05);
+    eprintln!(
+        "point mass: bare wing flap1 {bare_flap:.6}, torsion1 {bare_tor:.6} rad/s ({:.1} %, {:.1} % off)",
+        100.0 * rel(bare_flap, fe_flap),
+        100.0 * rel(bare_tor, fe_tor)
+    );
+    assert!(rel(bare_flap, fe_flap) > 0.05 && rel(bare_tor, fe_tor) > 0.05);
 
-    // With a c.g. offset d the body's kinetic energy is ½M(ẇ − dφ̇)² + ½J_pφ̇² (spec §3.1):
-    // FE with that lumped 2 × 2 mass on (w, φ) of the mid node, coupled flap–torsion modes.
+    // A c.g. offset d couples flap and torsion through the body (−M d on (w, φ)).
     let d = 0.05;
     c.point_masses[0].cg_offset = d;
     c.modes.flap = 12;
     c.modes.torsion = 12;
     c.modes.chord = 0;
-    let (kb, mut mb) = fe_bending(ne, &|_| EI_FLAP, &|_| MASS);
-    mb[(2 * mid - 2, 2 * mid - 2)] += PM_MASS;
-    mb[(2 * mid - 1, 2 * mid - 1)] += PM_ROLL;
-    let (kt, mut mtt) = fe_torsion(ne, &|_| GJ, &|_| I_EA);
-    mtt[(mid - 1, mid - 1)] += PM_PITCH + PM_MASS * d * d;
-    let (kk, mut mc) = (block_diag(&kb, &kt), block_diag(&mb, &mtt));
-    let (iw, ip) = (2 * mid - 2, 2 * ne + mid - 1);
-    mc[(iw, ip)] -= PM_MASS * d;
-    mc[(ip, iw)] -= PM_MASS * d;
-    let fe_c = fe_frequencies(&kk, &mc);
-    let s = Structure::new(&c).unwrap();
-    let model = s.undeformed_frequencies();
+    let fe_c = fe_with_body(2 * FE_TORSION, d);
+    let fe_c0 = fe_with_body(2 * FE_TORSION, 0.0);
+    let model = Structure::new(&c)
+        .unwrap()
+        .undeformed_frequencies()
+        .to_vec();
+    c.point_masses[0].cg_offset = 0.0;
+    let model0 = Structure::new(&c)
+        .unwrap()
+        .undeformed_frequencies()
+        .to_vec();
     for r in 0..3 {
+        let (shift_model, shift_fe) = (model[r] - model0[r], fe_c[r] - fe_c0[r]);
         eprintln!(
-            "point mass d = {d} m: mode {r} model {:.10} FE {:.10} rad/s err {:.3e}",
+            "point mass d = {d} m: mode {r} model {:.10} FE {:.10} rad/s err {:.3e}; shift by the \
+             offset: model {shift_model:.6e}, FE {shift_fe:.6e} rad/s",
             model[r],
             fe_c[r],
             rel(model[r], fe_c[r])
         );
-        // Coupled modes carry the torsion error (N⁻¹, the pitch-inertia kink); FE linear
-        // torsion at 200 elements adds ≲ 3e-6. Same 1e-2 bound as torsion above.
+        // Coupled modes carry part of the torsion error (N⁻¹, the pitch-inertia kink): the
+        // same 1e-2 bound as torsion 1 above. FE linear torsion at 400 elements is high by
+        // ≲ (kh)²/24 ≈ 6e-7 (and in the torsion share only), hence 1e-6 on the bound.
         assert!(rel(model[r], fe_c[r]) < 1e-2);
-        assert!(model[r] > fe_c[r] * (1.0 - 1e-5));
+        assert!(model[r] > fe_c[r] * (1.0 - 1e-6));
+        // The offset's effect itself (−M d coupling, J_p + M d²): the model's frequency shift
+        // is the FE's. Each model value is off by ≤ 3e-6 (modes 0), 3e-5 (mode 2), 9e-4
+        // (mode 1) against shifts of 1.3e-4, 1.4e-2, 2.7e-2 of ω: the shifts agree to within
+        // 2 err / shift ≲ 5 % (the errors at d and 0 are nearly equal, so in fact better);
+        // 10 % bound.
+        assert!((shift_model / shift_fe - 1.0).abs() < 0.1, "mode {r}");
     }
-    // The offset couples: the model's modes move the way the FE's do relative to d = 0.
-    let shift_fe = rel(fe_c[0], fe_flap[0]);
-    assert!(shift_fe > 1e-4, "offset has no effect: {shift_fe:e}");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -935,9 +1008,30 @@ fn hodges_dowell_twist_under_tip_force_matches_perturbation_solution() {
     // The limit is the perturbation solution up to modal truncation. With 12 modes per
     // direction: v, w of a tip force converge in energy like N⁻³ (the basis has Ψ‴(l) = 0 but
     // the shear is not 0), and φ's sine coefficients fall like k⁻³ (GJφ″(0) = A l² ≠ 0 while
-    // Θ″ₖ(0) = 0), so the tip twist's tail is ~ Σ_{k>12} k⁻³ ~ 1/(2·12²) × (its k = 1 share)
-    // ≈ 3e-3 at most; allowed 5e-3.
+    // Θ″ₖ(0) = 0), so the tip twist's tail is at most ~ Σ_{k>12} k⁻³ ≈ 1/(2·12²) ≈ 3e-3 of
+    // it (the k⁻³ terms alternate, so in fact less); allowed 5e-3.
     assert!((r0 - 1.0).abs() < 5e-3, "{r0}");
+    // …and it shrinks with the mode count: the same limit with 8 modes per direction is
+    // further from 1 (nested bases, algebraic convergence).
+    let r0_8 = {
+        let mut c8 = c.clone();
+        c8.modes.chord = 8;
+        c8.modes.flap = 8;
+        c8.modes.torsion = 8;
+        let r8 = |s: f64| {
+            let mut c = c8.clone();
+            c.loads = tip_load(Load {
+                flap_force: s * fw0,
+                chord_force: s * fv0,
+                ..load_at(l)
+            });
+            let (st, x) = static_solution(&c);
+            st.deflection_at(&x, l).phi / predicted(s)
+        };
+        (4.0 * r8(0.5) - r8(1.0)) / 3.0
+    };
+    eprintln!("HD coupling: small-load limit, 8 modes: {r0_8:.8}; 12 modes: {r0:.8}");
+    assert!((r0 - 1.0).abs() < (r0_8 - 1.0).abs());
     // And the nonlinear correction is the size estimated for this wing: relative ~ |φ| ΔEI/EI
     // × (force ratio) at the full load, ≲ 0.1, not the whole effect.
     assert!((r[0] - r0).abs() < 0.1);
@@ -1112,10 +1206,14 @@ fn tangent_stiffness_with_followers_matches_finite_differences() {
         "the followers contribute: {follow_scale}"
     );
     for j in 0..nn {
-        // Step 1e-5 of the coordinate's size: the truncation error h²/6 f‴ (f is a cubic in
-        // the bending coordinates and sin/cos of φ) is ~1e-10 relative, the round-off
-        // ε|f|/h ~ 1e-11 relative.
-        let h = 1e-5 * x[j].abs();
+        // With the quadratic structure K x + f_nl is of degree 2 in X, for which central
+        // differences are exact: only the followers' cos/sin of φ (at the stations, through
+        // the Φ coordinates) has a truncation error, (hΘ)²/6 relative. So: Φ columns a step of
+        // 1e-3 of the coordinate (≤ 1.5e-4 rad: truncation ≤ 4e-9; round-off ε|Kx|/h with
+        // |Kx| ≲ 1e5 N: ≲ 1e-7 N against follower entries of tens of N), bending columns a
+        // step of 0.1 of the coordinate (exact but for round-off, which the large step keeps
+        // small: the follower forces do not depend on V, W, so their FD there is pure noise).
+        let h = if j >= s.phi_index(0) { 1e-3 } else { 0.1 } * x[j].abs();
         let (mut xp, mut xm) = (x.clone(), x.clone());
         xp[j] += h;
         xm[j] -= h;
@@ -1134,10 +1232,10 @@ fn tangent_stiffness_with_followers_matches_finite_differences() {
         "follower tangent: worst |FD − K_t| / column max {worst_total:.2e}; follower part / its \
          max {worst_follow:.2e} (follower entries up to {follow_scale:.3} N)"
     );
-    // Relative tolerance 1e-6 (the brief's): the FD error estimate above is ~1e-10.
+    // Relative tolerance 1e-6 (the brief's), both against the column's largest entry and,
+    // for the follower part alone, against its own much smaller scale: the FD error estimate
+    // above is ≲ 1e-8 of either.
     assert!(worst_total < 1e-6, "{worst_total:e}");
-    // The follower part against its own, much smaller scale: its FD is the difference of two
-    // FDs of forces ~1e3 larger, so its round-off is ~1e3 × 1e-11; 1e-6 still holds.
     assert!(worst_follow < 1e-6, "{worst_follow:e}");
     // Not symmetric (followers are not conservative) — the FD agrees, so this is the load's
     // property, not an assembly error.

@@ -354,6 +354,18 @@ pub(super) fn read_csv(text: &str) -> Result<StationTable, String> {
     })
 }
 
+/// Whether two tables hold the same rows, bit for bit (a NaN row equals itself: the file's
+/// rows are then still the case's, and its faults are reported against the file).
+pub(super) fn same_rows(a: &[Station], b: &[Station]) -> bool {
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(x, y)| {
+            x.values()
+                .iter()
+                .zip(y.values())
+                .all(|(p, q)| p.to_bits() == q.to_bits())
+        })
+}
+
 /// A fault of row `row` (0-based) and column `k` of [`Station::values`] (None: the table).
 pub(super) struct RowFault {
     pub(super) row: Option<usize>,

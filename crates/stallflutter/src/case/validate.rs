@@ -298,7 +298,7 @@ pub(super) fn validate_from(
         }
     } else {
         stations::check_rows(w.span, &w.stations).map_err(|f| {
-            match station_source.filter(|src| src.table.rows == w.stations) {
+            match station_source.filter(|src| stations::same_rows(&src.table.rows, &w.stations)) {
                 Some(src) => src.error(&f),
                 None => stations::inline_error(&w.stations, &f),
             }
@@ -446,11 +446,13 @@ pub(super) fn validate_point_masses(c: &Case) -> Result<(), CaseError> {
     let span = c.wing.span;
     for (i, p) in c.point_masses.iter().enumerate() {
         let at = |k: &str| format!("point_masses[{}].{k}", i + 1);
+        // A body at the tip may sit a hair beyond it (published tables round y differently
+        // from the span): within the station tolerance it is at the tip.
         within(
             &at("y"),
             p.y,
             0.0,
-            span,
+            span * (1.0 + stations::SPAN_TOLERANCE),
             &format!("must lie on the span, in [0, {}] m", short(span)),
         )?;
         for (k, v) in [

@@ -2,8 +2,10 @@
 //!
 //! The generalised coordinates are X = [V (N_v); W (N_w); Φ (N_φ)] on the clamped–free beam
 //! modes Ψ_j (chordwise v and flapwise w) and the sine modes Θ_j (twist φ) of spec §3.2. The
-//! wing is uniform along the span, so every matrix and tensor is one quadrature of products of
-//! basis functions, done once in [`Structure::new`]. Evaluations in the hot loop
+//! sections may vary along the span (a station table, spec §3.5), and rigid bodies (point
+//! masses, the tip body) and static loads may sit anywhere: every matrix and tensor is one
+//! quadrature of the varying properties times products of basis functions, on panels whose
+//! edges are the table's stations, done once in [`Structure::new`]. Evaluations in the hot loop
 //! ([`Structure::elastic_force`], [`Structure::tangent_stiffness`],
 //! [`Structure::static_residual`]) contract the precomputed tensors and allocate nothing.
 //!
@@ -233,11 +235,11 @@ impl Inputs {
         for (i, p) in case.point_masses.iter().enumerate() {
             let key = |k: &str| format!("point_masses[{}].{k}", i + 1);
             let y = check(&key("y"), p.y, false)?;
-            if !(0.0..=l).contains(&y) {
+            if !(0.0..=l * (1.0 + crate::case::stations::SPAN_TOLERANCE)).contains(&y) {
                 return Err(invalid(&key("y"), y, "must lie on the span"));
             }
             bodies.push(Body {
-                y,
+                y: y.min(l),
                 m: check_non_negative(&key("mass"), p.mass)?,
                 d: check(&key("cg_offset"), p.cg_offset, false)?,
                 jp: check_non_negative(&key("pitch_inertia"), p.pitch_inertia)?,
@@ -385,6 +387,18 @@ impl Tables {
         self.theta_tab[(q * self.nphi + j) * 2 + k]
     }
 
+    /// ∫ w f over the span, w a section property (of the node index): a property with one
+    /// value along the span is taken out of the integral, w ∫ f, so that a uniform wing's
+    /// matrices are the ones its uniform formulas give, to the bit.
+    fn weighted(&self, w: &dyn Fn(usize) -> f64, f: &dyn Fn(usize) -> f64) -> f64 {
+        let w0 = w(0);
+        if (1..self.quad_w.len()).all(|q| w(q).to_bits() == w0.to_bits()) {
+            w0 * self.integrate(f)
+        } else {
+            self.integrate(&|q| w(q) * f(q))
+        }
+    }
+
     /// ∫ f over the span by the composite rule (f of the node index).
     fn integrate(&self, f: &dyn Fn(usize) -> f64) -> f64 {
         self.quad_w
@@ -420,21 +434,20 @@ fn mass_and_stiffness(p: &Inputs, t: &Tables) -> (Mat<f64>, Mat<f64>) {
     let mut stiffness = Mat::<f64>::zeros(n, n);
     for i in 0..t.nb {
         for j in 0..=i {
-            let mpp = t.integrate(&|q| t.sec[q].m * t.psi(q, i, 0) * t.psi(q, j, 0));
+            let mpp = t.weighted(&|q| t.sec[q].m, &|q| t.psi(q, i, 0) * t.psi(q, j, 0));
             let pp = |c: &dyn Fn(&NodeSection) -> f64| {
-                t.integrate(&|q| c(&t.sec[q]) * t.psi(q, i, 2) * t.psi(q, j, 2))
+                t.weighted(&|q| c(&t.sec[q]), &|q| t.psi(q, i, 2) * t.psi(q, j, 2))
             };
-            let body = |slope_inertia: &dyn Fn(&Body) -> f64| -> f64 {
-                bodies
-                    .iter()
-                    .map(|(b, psi, _)| {
-                        b.m * psi[i][0] * psi[j][0] + slope_inertia(b) * psi[i][1] * psi[j][1]
-                    })
-                    .sum()
+            // ∫ m Ψ_i Ψ_j, then each body's M Ψ_i Ψ_j and J Ψ′_i Ψ′_j in turn (the order of
+            // the tip-body formula, so that a uniform wing's numbers are unchanged).
+            let with_bodies = |mpp: f64, slope_inertia: &dyn Fn(&Body) -> f64| -> f64 {
+                bodies.iter().fold(mpp, |acc, (b, psi, _)| {
+                    acc + b.m * psi[i][0] * psi[j][0] + slope_inertia(b) * (psi[i][1] * psi[j][1])
+                })
             };
             if i < nv {
                 // Chordwise slope v′ turns a body about the vertical axis: J_yaw.
-                let mij = mpp + body(&|b| b.jy);
+                let mij = with_bodies(mpp, &|b| b.jy);
                 let kij = pp(&|s| s.ei_chord);
                 mass[(vi(i), vi(j))] = mij;
                 mass[(vi(j), vi(i))] = mij;
@@ -443,7 +456,7 @@ fn mass_and_stiffness(p: &Inputs, t: &Tables) -> (Mat<f64>, Mat<f64>) {
             }
             if i < nw {
                 // Flapwise slope w′ rolls a body about its long axis: J_roll.
-                let mij = mpp + body(&|b| b.jr);
+                let mij = with_bodies(mpp, &|b| b.jr);
                 let kij = pp(&|s| s.ei_flap);
                 mass[(wi(i), wi(j))] = mij;
                 mass[(wi(j), wi(i))] = mij;
@@ -455,24 +468,24 @@ fn mass_and_stiffness(p: &Inputs, t: &Tables) -> (Mat<f64>, Mat<f64>) {
     for i in 0..nw {
         for k in 0..nphi {
             // c.g. velocity ẇ − d φ̇ (spec §3.1) couples flap and twist.
-            let mij = -t
-                .integrate(&|q| t.sec[q].m * t.sec[q].d * t.psi(q, i, 0) * t.theta(q, k, 0))
-                - bodies
-                    .iter()
-                    .map(|(b, psi, th)| b.m * b.d * psi[i][0] * th[k])
-                    .sum::<f64>();
+            let mij = t.weighted(&|q| -t.sec[q].m * t.sec[q].d, &|q| {
+                t.psi(q, i, 0) * t.theta(q, k, 0)
+            }) - bodies
+                .iter()
+                .map(|(b, psi, th)| b.m * b.d * psi[i][0] * th[k])
+                .sum::<f64>();
             mass[(wi(i), pi(k))] = mij;
             mass[(pi(k), wi(i))] = mij;
         }
     }
     for i in 0..nphi {
         for j in 0..=i {
-            let mij = t.integrate(&|q| t.sec[q].i_ea * t.theta(q, i, 0) * t.theta(q, j, 0))
+            let mij = t.weighted(&|q| t.sec[q].i_ea, &|q| t.theta(q, i, 0) * t.theta(q, j, 0))
                 + bodies
                     .iter()
                     .map(|(b, _, th)| (b.jp + b.m * b.d * b.d) * th[i] * th[j])
                     .sum::<f64>();
-            let kij = t.integrate(&|q| t.sec[q].gj * t.theta(q, i, 1) * t.theta(q, j, 1));
+            let kij = t.weighted(&|q| t.sec[q].gj, &|q| t.theta(q, i, 1) * t.theta(q, j, 1));
             mass[(pi(i), pi(j))] = mij;
             mass[(pi(j), pi(i))] = mij;
             stiffness[(pi(i), pi(j))] = kij;
@@ -492,7 +505,7 @@ fn external_force(p: &Inputs, t: &Tables) -> Vec<f64> {
     let body_psi: Vec<Vec<[f64; 3]>> = p.bodies.iter().map(|b| t.psi_at(b.y, p.l)).collect();
     for j in 0..t.nb {
         let weight = p.g
-            * (t.integrate(&|q| t.sec[q].m * t.psi(q, j, 0))
+            * (t.weighted(&|q| t.sec[q].m, &|q| t.psi(q, j, 0))
                 + p.bodies
                     .iter()
                     .zip(&body_psi)
@@ -508,7 +521,7 @@ fn external_force(p: &Inputs, t: &Tables) -> Vec<f64> {
     for k in 0..p.nphi {
         f[nv + nw + k] = p.g
             * c0
-            * (t.integrate(&|q| t.sec[q].m * t.sec[q].d * t.theta(q, k, 0))
+            * (t.weighted(&|q| t.sec[q].m * t.sec[q].d, &|q| t.theta(q, k, 0))
                 + p.bodies
                     .iter()
                     .map(|b| b.m * b.d * torsion_shape(k, b.y, p.l)[0])
@@ -615,10 +628,10 @@ fn nonlinear_tensors(case: &Case, p: &Inputs, t: &Tables) -> (Vec<f64>, Vec<f64>
         for a in 0..nphi {
             for b in 0..nv {
                 for c in 0..nw {
-                    t3[(a * nv + b) * nw + c] = case.structure.coupling_scale
-                        * t.integrate(&|q| {
-                            dei(q) * t.theta(q, a, 0) * t.psi(q, b, 2) * t.psi(q, c, 2)
-                        });
+                    let scale = case.structure.coupling_scale;
+                    t3[(a * nv + b) * nw + c] = t.weighted(&|q| scale * dei(q), &|q| {
+                        t.theta(q, a, 0) * t.psi(q, b, 2) * t.psi(q, c, 2)
+                    });
                 }
             }
         }
@@ -631,12 +644,8 @@ fn nonlinear_tensors(case: &Case, p: &Inputs, t: &Tables) -> (Vec<f64>, Vec<f64>
             for b in 0..=a {
                 for c in 0..nb {
                     for dd in 0..=c {
-                        let v = t.integrate(&|q| {
-                            dei(q)
-                                * t.theta(q, a, 0)
-                                * t.theta(q, b, 0)
-                                * t.psi(q, c, 2)
-                                * t.psi(q, dd, 2)
+                        let v = t.weighted(&dei, &|q| {
+                            t.theta(q, a, 0) * t.theta(q, b, 0) * t.psi(q, c, 2) * t.psi(q, dd, 2)
                         });
                         // Exact symmetry in (a, b) and (c, d) keeps the tangent symmetric.
                         s4[idx(a, b, c, dd)] = v;
