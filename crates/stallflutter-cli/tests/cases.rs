@@ -8,13 +8,30 @@ use serde_json::Value;
 use stallflutter::reference::case_reference;
 use std::process::Output;
 
-const CASES: [&str; 5] = [
+const CASES: [&str; 6] = [
     "tang-dowell",
     "tang-dowell-reference",
     "tang-dowell-mechanism",
     "goland",
     "hale",
+    "stepped-spar",
 ];
+
+/// A number of `data/reference/<case>.toml` by its dotted path (a value no typed field holds:
+/// the stepped-spar wing's finite-element frequencies).
+fn reference_number(file: &str, path: &str) -> f64 {
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../data/reference")
+            .join(file),
+    )
+    .unwrap();
+    let mut v: toml::Value = text.parse::<toml::Table>().unwrap().into();
+    for part in path.split('.') {
+        v = v[part].clone();
+    }
+    v.as_float().unwrap()
+}
 
 fn bin() -> Command {
     Command::cargo_bin("stallflutter").unwrap()
@@ -91,15 +108,20 @@ fn modes_on_every_case_match_the_exact_first_flap_frequency() {
                 BETA1_L.powi(2) * (w.ei_flap / (w.mass_per_length * c.wing.span.powi(4))).sqrt()
                     / (2.0 * std::f64::consts::PI)
             }
+            // The stepped beam with its tip rod by finite elements (tests/stations.rs solves it
+            // and checks the recorded value).
+            "stepped-spar" => reference_number("stepped_spar.toml", "finite_elements.flap_1_hz"),
             // The exact clamped-free beam with the tip body's mass (docs/validation.md).
             _ => TD_EXACT_FLAP1_HZ,
         };
-        // Undamped frequency (the table's is the damped one) within the Galerkin basis' error
-        // and, for the Tang–Dowell wing, the gravity sag at θ0 = 1°.
-        let tol = if exact == TD_EXACT_FLAP1_HZ {
-            1e-3
-        } else {
-            1e-6
+        // Undamped frequency (the table's is the damped one) within the Galerkin basis' error:
+        // for the Tang–Dowell wing with the gravity sag at θ0 = 1°; on the stepped spar the
+        // smooth basis converges as 1/N across the steps (docs/validation.md: 2.7e-3 at six
+        // modes on a one-step wing), so 5e-3.
+        let tol = match case {
+            "goland" | "hale" => 1e-6,
+            "stepped-spar" => 5e-3,
+            _ => 1e-3,
         };
         assert!(
             (flap1 / exact - 1.0).abs() < tol,
@@ -149,6 +171,22 @@ fn static_on_every_case() {
         }
     }
     assert!(compared >= 10);
+    // The stepped spar at 1 and 2 m/s: the static deflection is q times the flexibility while
+    // q is far below divergence (q/q_D ~ 1e-3 here), so it grows as U² to within 1 %.
+    let ss = json(&[
+        "--case",
+        "stepped-spar",
+        "static",
+        "--speeds",
+        "1:2:1",
+        "--json",
+    ]);
+    let pts = ss["points"].as_array().unwrap();
+    let ratio = f(&pts[1]["tip_vertical_m"]) / f(&pts[0]["tip_vertical_m"]);
+    assert!(
+        (ratio / 4.0 - 1.0).abs() < 1e-2,
+        "stepped-spar: ratio {ratio}"
+    );
     // Goland: no gravity, zero root angle, symmetric section: no static load at any speed.
     let go = json(&["--case", "goland", "static", "--json"]);
     for p in go["points"].as_array().unwrap() {
@@ -448,10 +486,17 @@ fn reproduce_writes_a_report_for_every_case() {
         } else {
             assert!(html.contains(&format!("Case {case}")), "{case}");
             assert!(!html.contains("Comparison with the paper"), "{case}");
-            let row = rows
+            let Some(row) = rows
                 .iter()
                 .find(|r| r["quantity"] == "linear flutter speed")
-                .unwrap();
+            else {
+                // No published flutter speed (stepped-spar: a wing of round sizes): nothing
+                // to compare, and the report states ours.
+                let r = case_reference(case).unwrap();
+                assert!(r.literature.flutter_speed_m_s.is_none(), "{case}");
+                assert!(html.contains(&format!("{present:.2}")), "{case}");
+                continue;
+            };
             let ours: f64 = row["ours"]
                 .as_str()
                 .unwrap()

@@ -123,3 +123,122 @@ fn case_show_prints_the_resolved_table_inline() {
         "{err}"
     );
 }
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = Command::cargo_bin("stallflutter")
+        .unwrap()
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// A study over the stepped-spar wing's root angle: each row holds what `flutter --json`
+/// gives with that point's value as `--set` (the study and the single analysis are one run
+/// path: equal to the bit), and the rows differ (the angle acts on this wing through its
+/// quadratic beam).
+#[test]
+fn a_study_on_the_station_table_wing_matches_the_single_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("s.toml");
+    std::fs::write(
+        &file,
+        "case = \"stepped-spar\"\nanalysis = \"flutter\"\n[settings]\nspeeds = \"40:60:1\"\n\
+         [grid]\n\"environment.root_angle_deg\" = [1.0, 1.5]\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let run = Command::cargo_bin("stallflutter")
+        .unwrap()
+        .args([
+            "study",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let mut speeds = Vec::new();
+    for (i, angle) in ["1.0", "1.5"].iter().enumerate() {
+        let v = json(&[
+            "--case",
+            "stepped-spar",
+            "--set",
+            &format!("environment.root_angle_deg={angle}"),
+            "flutter",
+            "--speeds",
+            "40:60:1",
+            "--json",
+        ]);
+        let row: Vec<&str> = csv.lines().nth(1 + i).unwrap().split(',').collect();
+        assert_eq!(
+            row[0].parse::<f64>().unwrap(),
+            angle.parse::<f64>().unwrap()
+        );
+        let uf = v["flutter_speed_m_s"].as_f64().unwrap();
+        assert_eq!(row[1].parse::<f64>().unwrap(), uf, "row {i}: {csv}");
+        speeds.push(uf);
+    }
+    assert!(speeds[0] != speeds[1], "{speeds:?}");
+}
+
+/// The map over the root angle on the stepped-spar wing: at the case's own angle its Hopf
+/// curve passes through the flutter speed of the eigenvalue sweep (two analyses).
+#[test]
+fn the_map_of_the_station_table_wing_meets_its_flutter_speed() {
+    let dir = tempfile::tempdir().unwrap();
+    let v = json(&[
+        "--case",
+        "stepped-spar",
+        "map",
+        "--param",
+        "environment.root_angle_deg",
+        "--range",
+        "0.5:1.5",
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--json",
+    ]);
+    let fl = json(&["--case", "stepped-spar", "flutter", "--json"]);
+    let uf = fl["flutter_speed_m_s"].as_f64().unwrap();
+    let hopf = v["hopf_curve"].as_array().unwrap_or_else(|| panic!("{v}"));
+    // The curve interpolated linearly at θ0 = 1°, within three times the interpolation error
+    // h²/8 |U″| estimated from the neighbouring segments' slopes (and the sweep's 1e-3 m/s).
+    let mut pts: Vec<(f64, f64)> = hopf
+        .iter()
+        .map(|p| {
+            (
+                p["param"].as_f64().unwrap(),
+                p["speed_m_s"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let k = pts
+        .windows(2)
+        .position(|w| w[0].0 <= 1.0 && 1.0 <= w[1].0)
+        .unwrap_or_else(|| panic!("the curve does not span θ0 = 1°: {pts:?}"));
+    let (a, b) = (pts[k], pts[k + 1]);
+    let h = b.0 - a.0;
+    let at_one = a.1 + (1.0 - a.0) / h * (b.1 - a.1);
+    let slope = |w: &[(f64, f64)]| (w[1].1 - w[0].1) / (w[1].0 - w[0].0);
+    let lo = k.saturating_sub(1);
+    let hi = (k + 2).min(pts.len() - 1);
+    let curvature = (slope(&pts[hi - 1..=hi]) - slope(&pts[lo..=lo + 1])).abs() / h.max(1e-12);
+    let err = h * h / 8.0 * curvature;
+    assert!(
+        (at_one - uf).abs() <= 3.0 * err + 1e-3,
+        "Hopf {at_one} at 1° against flutter {uf} (interpolation error {err})"
+    );
+}

@@ -105,7 +105,7 @@ fn hb_and_march_agree_with_the_table_and_the_point_mass() {
     assert!(t.tip_body.is_none() && t.point_masses.len() == 1);
     let rel = 1e-9;
     assert_same(&job("modes", &[]), &c, &t, rel, "modes, point mass");
-    assert_same(&job("hb", &[("speeds", "30:34".into())]), &c, &t, rel, "hb");
+    assert_same(&job("hb", &[("speeds", "30:37".into())]), &c, &t, rel, "hb");
     assert_same(
         &job("march", &[("speed", 36.0.into()), ("duration", 1.0.into())]),
         &c,

@@ -9,7 +9,9 @@
 //! decrease as modes are added (nested bases); its compliance under one load is a lower bound.
 //! The tests use both facts, which hold whatever the convergence rate.
 
-use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
 use faer::{Mat, Par, Side};
 use stallflutter::analysis::equilibrium::modes::{
     gravity_equilibrium, natural_modes, ModesSettings,
@@ -1244,4 +1246,352 @@ fn tangent_stiffness_with_followers_matches_finite_differences() {
         .map(|(i, j)| (kt[(i, j)] - kt[(j, i)]).abs())
         .fold(0.0, f64::max);
     assert!(asym > 1e-3 * follow_scale);
+}
+
+// ---------------------------------------------------------------------------------------------
+// 7. The built-in `stepped-spar` case: two steps, a c.g. offset and a tip rod.
+// ---------------------------------------------------------------------------------------------
+
+/// The row that starts the constant piece of a station table holding y (strictly inside it:
+/// the FE quadrature points never fall on a step, whose two rows share one y). The piece's end
+/// row must carry the same section: the table is piecewise constant, so no interpolation is
+/// needed (nor done) here.
+fn spar_section(rows: &[Station], y: f64) -> &Station {
+    let i = rows
+        .windows(2)
+        .position(|w| w[0].y < y && y < w[1].y)
+        .unwrap_or_else(|| panic!("y = {y} is on a step or off the span"));
+    let (a, b) = (&rows[i], &rows[i + 1]);
+    let props = |s: &Station| {
+        [
+            s.chord,
+            s.elastic_axis,
+            s.cg_offset,
+            s.mass_per_length,
+            s.torsional_inertia,
+            s.ei_flap,
+            s.ei_chord,
+            s.gj,
+        ]
+    };
+    assert_eq!(props(a), props(b), "the piece from y = {} varies", a.y);
+    a
+}
+
+/// ω (rad/s) ascending with the mode shapes x of K x = ω² M x: `fe_frequencies`'s flexibility
+/// form, with the eigenvectors z of L⁻¹ M L⁻ᵀ taken back to x = L⁻ᵀ z.
+fn fe_modes(k: &Mat<f64>, m: &Mat<f64>) -> Vec<(f64, Vec<f64>)> {
+    let n = k.nrows();
+    let l = k.llt(Side::Lower).expect("FE stiffness SPD").L().to_owned();
+    let mut b = m.clone();
+    solve_lower_triangular_in_place(l.as_ref(), b.as_mut(), Par::Seq);
+    let mut b = b.transpose().to_owned();
+    solve_lower_triangular_in_place(l.as_ref(), b.as_mut(), Par::Seq);
+    for i in 0..n {
+        for j in 0..i {
+            let s = 0.5 * (b[(i, j)] + b[(j, i)]);
+            b[(i, j)] = s;
+            b[(j, i)] = s;
+        }
+    }
+    let evd = b.self_adjoint_eigen(Side::Lower).unwrap();
+    let s = evd.S().column_vector();
+    let mut x = evd.U().to_owned();
+    solve_upper_triangular_in_place(l.as_ref().transpose(), x.as_mut(), Par::Seq);
+    let mut out: Vec<(f64, Vec<f64>)> = (0..n)
+        .filter(|&i| s[i] > 0.0)
+        .map(|i| (1.0 / s[i].sqrt(), (0..n).map(|r| x[(r, i)]).collect()))
+        .collect();
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out
+}
+
+/// The `stepped-spar` wing by finite elements: (flap, torsion) ω (rad/s) ascending of the
+/// coupled flap–torsion model with `nb` Hermite and `nt` linear elements (nt a multiple of
+/// nb), and chord ω of the chordwise beam with `nb` Hermite elements.
+///
+/// The helpers above mesh [0, SPAN]; the wing of span l is solved there by the change of
+/// variable y = s ŷ, s = l/SPAN, which leaves every energy, so every ω, unchanged:
+/// ∫EI w_yy² dy = ∫(EI/s³) w_ŷŷ² dŷ, ∫m w² dy = ∫(m s) w² dŷ, ∫GJ φ_y² dy = ∫(GJ/s) φ_ŷ² dŷ,
+/// ∫I φ² dy = ∫(I s) φ² dŷ, ∫m d wφ dy = ∫(m d s) wφ dŷ; the slope DOFs are w_ŷ = s w_y, so
+/// a rotary inertia J on w_y is J/s² on w_ŷ. Kinetic energy (spec §3.1, §3.5, d aft of the
+/// EA): ½∫[m(ẇ − dφ̇)² + (I_ea − m d²)φ̇²] + ½M(ẇ − d_t φ̇)² + ½J_p φ̇² + ½J_roll ẇ′² at the tip,
+/// i.e. m and −m d (consistent, Hermite × linear) and I_ea; M on w, J_roll on w′, J_p + M d_t²
+/// on φ and −M d_t between w and φ of the tip node. Chordwise: m, EI_chord, M on v and J_yaw
+/// on v′. The modes are sorted into flap and torsion by their larger strain energy, the
+/// library's rule (`Structure::mode_kind`).
+fn stepped_spar_fe(case: &Case, nb: usize, nt: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    assert_eq!(nt % nb, 0);
+    let l = case.wing.span;
+    let s = l / SPAN;
+    let rows = &case.wing.stations;
+    let sec = |yh: f64| spar_section(rows, s * yh);
+    assert_eq!(case.point_masses.len(), 1);
+    assert!(case.tip_body.is_none());
+    let tip = &case.point_masses[0];
+    assert_eq!(tip.y, l);
+    // Steps on element edges: every row's y is a node of both meshes.
+    for r in rows {
+        node_of(r.y / s, nb);
+        node_of(r.y / s, nt);
+    }
+    let (kb, mut mb) = fe_bending(nb, &|y| sec(y).ei_flap / s.powi(3), &|y| {
+        sec(y).mass_per_length * s
+    });
+    let (kt, mut mt) = fe_torsion(nt, &|y| sec(y).gj / s, &|y| sec(y).torsional_inertia * s);
+    let nbd = 2 * nb;
+    let (iw, islope, ip) = (nbd - 2, nbd - 1, nt - 1);
+    mb[(iw, iw)] += tip.mass;
+    mb[(islope, islope)] += tip.roll_inertia / (s * s);
+    mt[(ip, ip)] += tip.pitch_inertia + tip.mass * tip.cg_offset * tip.cg_offset;
+    let (k, mut m) = (block_diag(&kb, &kt), block_diag(&mb, &mt));
+    // −∫ m d N_a L_b over each torsion element, which lies in one bending element (GL4 is
+    // exact: cubic × linear × constant).
+    let (hb, ht, r) = (SPAN / nb as f64, SPAN / nt as f64, nt / nb);
+    for et in 0..nt {
+        let eb = et / r;
+        let mut ce = [[0.0; 2]; 4];
+        for &(xi, wq) in &GL4 {
+            let yh = (et as f64 + xi) * ht;
+            let xb = ((et % r) as f64 + xi) / r as f64;
+            let nf = [
+                1.0 - 3.0 * xb * xb + 2.0 * xb.powi(3),
+                hb * (xb - 2.0 * xb * xb + xb.powi(3)),
+                3.0 * xb * xb - 2.0 * xb.powi(3),
+                hb * (-xb * xb + xb.powi(3)),
+            ];
+            let lt = [1.0 - xi, xi];
+            let q = sec(yh);
+            let md = q.mass_per_length * q.cg_offset * q.chord * s;
+            for a in 0..4 {
+                for b in 0..2 {
+                    ce[a][b] -= wq * ht * md * nf[a] * lt[b];
+                }
+            }
+        }
+        for (a, row) in ce.iter().enumerate() {
+            for (b, &c) in row.iter().enumerate() {
+                if let (Some(ga), Some(gb)) = ((2 * eb + a).checked_sub(2), (et + b).checked_sub(1))
+                {
+                    m[(ga, nbd + gb)] += c;
+                    m[(nbd + gb, ga)] += c;
+                }
+            }
+        }
+    }
+    m[(iw, nbd + ip)] -= tip.mass * tip.cg_offset;
+    m[(nbd + ip, iw)] -= tip.mass * tip.cg_offset;
+    let (mut flap, mut torsion) = (Vec::new(), Vec::new());
+    for (w, x) in fe_modes(&k, &m) {
+        let energy = |lo: usize, hi: usize| {
+            let mut e = 0.0;
+            for i in lo..hi {
+                for j in lo..hi {
+                    e += x[i] * k[(i, j)] * x[j];
+                }
+            }
+            e
+        };
+        if energy(0, nbd) >= energy(nbd, nbd + nt) {
+            flap.push(w);
+        } else {
+            torsion.push(w);
+        }
+    }
+    let (kc, mut mc) = fe_bending(nb, &|y| sec(y).ei_chord / s.powi(3), &|y| {
+        sec(y).mass_per_length * s
+    });
+    mc[(iw, iw)] += tip.mass;
+    mc[(islope, islope)] += tip.yaw_inertia / (s * s);
+    (flap, torsion, fe_frequencies(&kc, &mc))
+}
+
+/// The built-in `stepped-spar` case against a finite-element solve of exactly its wing (two
+/// stiffness steps, the section c.g. offset coupling flap and twist, the tip rod): flap 1,
+/// flap 2, torsion 1 and chord 1. The FE values are the ones recorded in
+/// data/reference/stepped_spar.toml ([finite_elements]); the library's are within the 1/N
+/// error of its smooth global basis across the steps, at the case's mode counts and, closer,
+/// at 12 modes per direction.
+#[test]
+fn stepped_spar_case_matches_finite_elements() {
+    seq();
+    let case = Case::builtin("stepped-spar").unwrap();
+    assert_eq!(case.environment.gravity, 0.0);
+    assert_eq!(
+        (case.modes.flap, case.modes.chord, case.modes.torsion),
+        (6, 1, 3)
+    );
+    let hz = |w: f64| w / (2.0 * PI);
+    // FE: Hermite error O(h⁴), linear torsion O(h²); the coupled problem's ω(h) with both
+    // meshes halved is Richardson-extrapolated, (4ω_{h/2} − ω_h)/3, leaving O(h⁴).
+    let solve = |nb: usize| {
+        let (f, t, c) = stepped_spar_fe(&case, nb, 4 * nb);
+        [f[0], f[1], t[0], c[0]]
+    };
+    let (m30, m60, m120) = (solve(30), solve(60), solve(120));
+    let rich = |a: &[f64; 4], b: &[f64; 4]| {
+        [
+            (4.0 * b[0] - a[0]) / 3.0,
+            (4.0 * b[1] - a[1]) / 3.0,
+            (4.0 * b[2] - a[2]) / 3.0,
+            b[3],
+        ]
+    };
+    let (coarse, fe) = (rich(&m30, &m60), rich(&m60, &m120));
+    let names = ["flap 1", "flap 2", "torsion 1", "chord 1"];
+    for r in 0..4 {
+        eprintln!(
+            "stepped-spar FE {}: 60/240 el. {:.9} Hz, 120/480 {:.9} Hz, Richardson {:.9} Hz \
+             (Richardson of 30/120 & 60/240: {:.9} Hz, change {:.2e}; 120/480 unextrapolated \
+             off by {:.2e})",
+            names[r],
+            hz(m60[r]),
+            hz(m120[r]),
+            hz(fe[r]),
+            hz(coarse[r]),
+            rel(coarse[r], fe[r]),
+            rel(m120[r], fe[r])
+        );
+    }
+    // Converged: the extrapolations of the two mesh pairs agree to ≤ 7.1e-8 (flap 2) and the
+    // fine mesh alone is within 6.3e-8 of its extrapolation (torsion 1), so the FE values'
+    // error is ≲ 1e-7: below the 6-digit record (≤ 9e-7 rounding, checked to 1e-5 below) and
+    // 4 orders below the library's errors they are compared with (≥ 6.6e-4).
+    for r in 0..4 {
+        assert!(
+            rel(coarse[r], fe[r]) < 1e-6,
+            "FE {} not converged",
+            names[r]
+        );
+        assert!(rel(m120[r], fe[r]) < 1e-6, "FE {} not converged", names[r]);
+    }
+
+    // The c.g. offsets' share in these numbers: the same FE without them.
+    let uncoupled = {
+        let mut c = case.clone();
+        for r in &mut c.wing.stations {
+            r.cg_offset = 0.0;
+        }
+        c.point_masses[0].cg_offset = 0.0;
+        let (f, t, ch) = stepped_spar_fe(&c, 60, 240);
+        [f[0], f[1], t[0], ch[0]]
+    };
+    for r in 0..4 {
+        eprintln!(
+            "stepped-spar FE {} without the c.g. offsets: {:.6} Hz ({:+.3e} against 60/240 with them)",
+            names[r],
+            hz(uncoupled[r]),
+            uncoupled[r] / m60[r] - 1.0
+        );
+    }
+
+    // The library at the case's mode counts and at 12 per direction. Undamped natural
+    // frequencies (damping zeroed: the ω of K x = ω² M x, which `undeformed_frequencies`
+    // also lists), sorted by the library's dominant-energy kind.
+    let library = |flap: usize, chord: usize, torsion: usize| {
+        let mut c = case.clone();
+        c.modes.flap = flap;
+        c.modes.chord = chord;
+        c.modes.torsion = torsion;
+        let omegas = Structure::new(&c)
+            .unwrap()
+            .undeformed_frequencies()
+            .to_vec();
+        c.damping.bending = 0.0;
+        c.damping.torsion = 0.0;
+        let (f, t, ch) = (
+            model_frequencies(&c, ModeKind::Flap),
+            model_frequencies(&c, ModeKind::Torsion),
+            model_frequencies(&c, ModeKind::Chord),
+        );
+        let out = [f[0], f[1], t[0], ch[0]];
+        for w in out {
+            assert!(
+                omegas.iter().any(|o| rel(w, *o) < 1e-9),
+                "{w} rad/s is not an undeformed frequency"
+            );
+        }
+        out
+    };
+    let (own, twelve) = (library(6, 1, 3), library(12, 12, 12));
+    let err = |lib: &[f64; 4]| -> [f64; 4] { std::array::from_fn(|r| rel(lib[r], fe[r])) };
+    let (e_own, e_12) = (err(&own), err(&twelve));
+    for r in 0..4 {
+        eprintln!(
+            "stepped-spar {}: FE {:.6} Hz; library (6/1/3 modes) {:.6} Hz err {:.3e}; 12 modes \
+             {:.6} Hz err {:.3e}",
+            names[r],
+            hz(fe[r]),
+            hz(own[r]),
+            e_own[r],
+            hz(twelve[r]),
+            e_12[r]
+        );
+    }
+
+    // Tolerances: the 1/N law of the smooth global basis across a stiffness step, with the
+    // constants N·err the one-step wing above measures over N = 4–12 (docs/validation.md):
+    // flap 1 ≤ 0.017, flap 2 ≤ 0.056, torsion 1 ≤ 0.033 (its jump in w″, φ′ is 1 relative).
+    // This wing's two steps jump by 1/3 and 1/2 in w″ (EI 8 → 6 → 4; the moment is
+    // continuous), by 1/4 and 1/3 in φ′ (GJ 10 → 8 → 6): the tail energy, ∝ Σ jump², is 0.36
+    // and 0.17 of the one-step wing's, so its constants are bounded by those; ×1.8 for the
+    // different moment and twist distributions (the tip rod loads the outer steps more):
+    // C = 0.03 (flap 1), 0.1 (flap 2), 0.06 (torsion). The tip rod adds: to the flap, its mass
+    // (an EI w‴ jump, N⁻³: 1.8e-6 at N = 6 for the mid-span body above) and roll inertia (w″
+    // jump, weight J_roll w′²/∫m w² ≈ 1e-5): negligible; to the torsion, its pitch inertia
+    // J_p + M d² = 1.02e-4 kg·m², against ∫I_ea φ² ≈ 1e-4 kg·m² (φ at its tip value) a share s
+    // of about ½ of the twist's inertia, acting like a tip twist moment that the sine basis
+    // (Θ′(l) = 0) takes with the truncation 2/(π²N) measured above (static tip loads): a
+    // relative error in ω of ≤ ½ s 2/(π²N) ≤ 1/(π²N) (s ≤ 1), so C = 0.06 + 0.1 = 0.16 for
+    // torsion 1. Chord 1 is flap 1's beam (EI_chord = 200 EI_flap row by row, the same m)
+    // without the twist coupling, J_yaw (share ≈ 6e-3) for J_roll: C = 0.03, also at N = 1
+    // (below the measured range: 3e-2 still twice the measured error). Measured N·err here:
+    // 0.0085 / 0.018 / 0.079 / 0.014 at the case's counts, 0.0079 / 0.017 / 0.070 / 0.008 at
+    // 12: margins of 2 to 6.
+    let constants = [0.03, 0.1, 0.16, 0.03];
+    let (n_own, n_12) = ([6.0, 6.0, 3.0, 1.0], [12.0; 4]);
+    for r in 0..4 {
+        let (tol_own, tol_12) = (constants[r] / n_own[r], constants[r] / n_12[r]);
+        assert!(
+            e_own[r] < tol_own,
+            "{} at the case's modes: {:e} > {tol_own:e}",
+            names[r],
+            e_own[r]
+        );
+        assert!(
+            e_12[r] < tol_12,
+            "{} at 12 modes: {:e} > {tol_12:e}",
+            names[r],
+            e_12[r]
+        );
+        // Rayleigh–Ritz (the four are the lowest of each kind; the FE values are within 1e-7
+        // of the exact ones): above the FE values, and lower with more modes (nested bases).
+        assert!(own[r] > fe[r] * (1.0 - 1e-6), "{}: below FE", names[r]);
+        assert!(twelve[r] > fe[r] * (1.0 - 1e-6), "{}: below FE", names[r]);
+        assert!(twelve[r] < own[r], "{}: 12 modes not lower", names[r]);
+        assert!(e_12[r] < e_own[r], "{}: 12 modes not closer", names[r]);
+    }
+    // The comparison resolves the c.g. coupling: without it torsion 1 moves by 4.4e-2, more
+    // than three times its 12-mode tolerance (flap 2's 5e-3 shift is resolved only at the
+    // measured error, 1.4e-3, not at its tolerance).
+    assert!(rel(uncoupled[2], m60[2]) > 3.0 * constants[2] / 12.0);
+
+    // The recorded values.
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/reference/stepped_spar.toml"
+    );
+    let table: toml::Table = std::fs::read_to_string(path).unwrap().parse().unwrap();
+    let rec = &table["finite_elements"];
+    for (r, key) in ["flap_1_hz", "flap_2_hz", "torsion_1_hz", "chord_1_hz"]
+        .iter()
+        .enumerate()
+    {
+        let v = rec[key].as_float().unwrap();
+        assert!(
+            rel(hz(fe[r]), v) < 1e-5,
+            "{key}: FE {} Hz, recorded {v}",
+            hz(fe[r])
+        );
+    }
 }

@@ -33,8 +33,10 @@ pub const IGNORED_COLUMNS: [&str; 2] = ["ea", "tension_centre_offset_m"];
 /// Most rows a station table may have: a published beam has tens; the bound keeps the
 /// quadrature (a few points per interval) small.
 pub const MAX_STATIONS: usize = 1000;
-/// Relative tolerance on the first row's y = 0 and the last's y = span (of the span).
-pub const SPAN_TOLERANCE: f64 = 1e-9;
+/// Relative tolerance on the first row's y = 0 and the last's y = span, and on a point mass at the
+/// tip (of the span): the rounding of a table printed to eight significant digits (the Pazy
+/// tables give the tip at 0.549843728 and its masses at 0.54984373).
+pub const SPAN_TOLERANCE: f64 = 1e-8;
 
 fn one() -> f64 {
     1.0
