@@ -1,6 +1,7 @@
 //! Issue 20: the cost of a station table. In one run, on the Tang–Dowell wing: the wing's
 //! assembly (`Wing::new`: structure, strips, maps), the flutter sweep of `stallflutter
-//! flutter` (1–45 m/s by 0.5) and one simulated second of time marching at 30 m/s, for the
+//! flutter` (1–45 m/s by 0.5) and one simulated second of time marching in the limit cycle at
+//! 35 m/s, for the
 //! uniform keys (the baseline), the same section as a two-row table, and a 50-station table
 //! whose stiffness and mass vary by ±10 % along the span (49 intervals: 49 quadrature panels
 //! instead of 8). The three compute the same kind of run; the two-row table's numbers equal the
@@ -74,15 +75,27 @@ fn benches(c: &mut Criterion) {
                 .unwrap()
             })
         });
-        let model = Model::new(&wing, 30.0).unwrap();
-        let x = statics::equilibrium(&wing, 30.0, &StaticSettings::default()).unwrap();
+        // In the limit cycle at 35 m/s (40 s settled from a perturbed static state), as the
+        // `time marching` bench of benches/model.rs.
+        let model = Model::new(&wing, 35.0).unwrap();
+        let x = statics::equilibrium(&wing, 35.0, &StaticSettings::default()).unwrap();
         let mut y = model.steady_state(&x);
         y[model.structure().phi_index(0)] += 0.1f64.to_radians();
-        g.bench_function(format!("1 s of time marching at 30 m/s, {name}"), |b| {
-            b.iter(|| {
-                time_march::run(&model, black_box(&y), &march, None, &Context::none()).unwrap()
-            })
-        });
+        let settle = MarchSettings {
+            settle: 40.0,
+            ..march.clone()
+        };
+        let y = time_march::run(&model, &y, &settle, None, &Context::none())
+            .unwrap()
+            .y_end;
+        g.bench_function(
+            format!("1 s of time marching in LCO at 35 m/s, {name}"),
+            |b| {
+                b.iter(|| {
+                    time_march::run(&model, black_box(&y), &march, None, &Context::none()).unwrap()
+                })
+            },
+        );
     }
     g.finish();
 }

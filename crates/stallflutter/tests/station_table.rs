@@ -221,3 +221,51 @@ fn the_pazy_tables_give_their_published_frequencies() {
         );
     }
 }
+
+/// `modes` shows the basis' convergence on the user's wing (issue 20, item 4): its Δf column is
+/// the change of each frequency when the case itself is run with two more functions per
+/// direction (an independent run of the same analysis), it is zero on a uniform wing without
+/// bodies or offsets whose basis functions are its modes (hale: the cantilever modes are exact)
+/// and it flags the stepped spar's torsion (the 1/N convergence across steps and a tip inertia).
+#[test]
+fn modes_shows_the_basis_convergence_on_the_users_wing() {
+    let freqs = |c: &Case| -> (Vec<f64>, serde_json::Value) {
+        let out = job("modes", &[]).run(c, &Context::none()).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&out.to_json()).unwrap();
+        let f = v["modes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m["frequency_hz"].as_f64().unwrap())
+            .collect();
+        (f, v["basis_check"].clone())
+    };
+    for name in ["hale", "stepped-spar"] {
+        let c = Case::builtin(name).unwrap();
+        let (f, check) = freqs(&c);
+        let mut big = c.clone();
+        big.modes.flap = (c.modes.flap + 2).min(12);
+        big.modes.chord = (c.modes.chord + 2).min(12);
+        big.modes.torsion = (c.modes.torsion + 2).min(12);
+        let (fb, _) = freqs(&big);
+        let change: Vec<f64> = check["frequency_change"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!(change.len(), f.len(), "{name}");
+        for (i, d) in change.iter().enumerate() {
+            assert!(
+                (d - (fb[i] / f[i] - 1.0)).abs() < 1e-12,
+                "{name} mode {}",
+                i + 1
+            );
+        }
+        let worst_low = change[..3].iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        match name {
+            "hale" => assert!(worst_low < 1e-6, "{name}: {change:?}"),
+            _ => assert!(change[2] < -1e-2, "{name}: torsion 1 {change:?}"),
+        }
+    }
+}

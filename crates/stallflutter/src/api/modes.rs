@@ -74,7 +74,11 @@ impl Analysis for Modes {
         let ms = ModesSettings::default();
         Ok(match settings.angles()? {
             Some(angles) => ModesOutput::RootAngles(modes::root_angle_sweep(case, &angles, &ms)?),
-            None => ModesOutput::Single(modes::run(&Wing::new(case)?, &ms)?),
+            None => {
+                let mut r = modes::run(&Wing::new(case)?, &ms)?;
+                r.basis_check = modes::basis_check(case, &ms, &r);
+                ModesOutput::Single(r)
+            }
         })
     }
 

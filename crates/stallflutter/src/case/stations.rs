@@ -453,6 +453,14 @@ pub(super) fn check_rows(span: f64, rows: &[Station]) -> Result<(), RowFault> {
         ));
     }
     let tol = SPAN_TOLERANCE * span;
+    // The uniform keys' ranges, looked up once (the columns between y and the optional ones).
+    let ranges: Vec<Option<&super::KeyRange>> = column_names()
+        .map(|name| {
+            RANGES
+                .iter()
+                .find(|kr| kr.key.strip_prefix("wing.") == Some(name) && name != "y")
+        })
+        .collect();
     for (r, s) in rows.iter().enumerate() {
         let v = s.values();
         for (k, name) in column_names().enumerate() {
@@ -468,12 +476,8 @@ pub(super) fn check_rows(span: f64, rows: &[Station]) -> Result<(), RowFault> {
                 "y" => None,
                 "twist_deg" => Some((-90.0, 90.0, "degrees")),
                 "lift_factor" => Some((0.0, 10.0, "multiplier")),
-                other => {
-                    let key = format!("wing.{other}");
-                    let kr = RANGES
-                        .iter()
-                        .find(|kr| kr.key == key)
-                        .expect("every station column is a wing key");
+                _ => {
+                    let kr = ranges[k].expect("every station column is a wing key");
                     if let Err(CaseError::Invalid { reason, .. }) = check_range(kr, x) {
                         return Err(fault(Some(r), Some(k), reason));
                     }

@@ -1,7 +1,7 @@
 //! `modes`: the gravity equilibrium and natural modes, and the root-angle sweep.
 
 use super::{ensure_dir, figure, series, FigureError};
-use crate::analysis::equilibrium::modes::{ModesResult, ModesSweepPoint};
+use crate::analysis::equilibrium::modes::{ModesResult, ModesSweepPoint, BASIS_CHECK_TOLERANCE};
 use crate::case::Case;
 use crate::output::{self, Marker, Style};
 use std::fmt::Write as _;
@@ -26,20 +26,54 @@ pub fn modes_table(case: &Case, r: &ModesResult) -> String {
         "tip: flap {:+.5} m, chord {:+.5} m, vertical {:+.5} m, twist {:+.4}°\n",
         r.tip.flap_m, r.tip.chord_m, r.tip.vertical_m, r.tip.twist_deg
     );
+    let check = r.basis_check.as_ref();
+    let grown = check.map_or(String::new(), |c| {
+        format!(
+            "  {:>14}",
+            format!("Δf {}/{}/{}", c.modes[0], c.modes[1], c.modes[2])
+        )
+    });
     let _ = writeln!(
         s,
-        "{:>4}  {:>8}  {:>12}  {:>8}",
+        "{:>4}  {:>8}  {:>12}  {:>8}{grown}",
         "mode", "kind", "frequency Hz", "ζ"
     );
+    let change = |i: usize| check.and_then(|c| c.frequency_change.get(i).copied());
     for (i, m) in r.modes.iter().enumerate() {
+        let cell = change(i).map_or(String::new(), |d| format!("  {:>13.3}%", 100.0 * d));
         let _ = writeln!(
             s,
-            "{:>4}  {:>8}  {:>12.4}  {:>8.4}",
+            "{:>4}  {:>8}  {:>12.4}  {:>8.4}{cell}",
             i + 1,
             format!("{:?}", m.kind).to_lowercase(),
             m.frequency_hz,
             m.damping_ratio
         );
+    }
+    if let Some(c) = check {
+        let moved: Vec<String> = (0..r.modes.len())
+            .filter_map(|i| change(i).map(|d| (i, d)))
+            .filter(|(_, d)| d.abs() > BASIS_CHECK_TOLERANCE)
+            .map(|(i, d)| format!("{} ({:+.2} %)", i + 1, 100.0 * d))
+            .collect();
+        let _ = writeln!(
+            s,
+            "\nΔf: the change of the k-th frequency with {} flap, {} chord, {} torsion functions \
+             (the basis converges fast on a smooth wing, as 1/N across a stiffness step or a point \
+             inertia, spec §3.5; a large change can also be a mode the smaller basis lacks)",
+            c.modes[0], c.modes[1], c.modes[2]
+        );
+        if !moved.is_empty() {
+            let _ = writeln!(
+                s,
+                "warning: frequenc{} {} move{} more than {} % with the larger basis: not \
+                 converged there (raise the counts of [modes])",
+                if moved.len() == 1 { "y" } else { "ies" },
+                moved.join(", "),
+                if moved.len() == 1 { "s" } else { "" },
+                100.0 * BASIS_CHECK_TOLERANCE
+            );
+        }
     }
     s
 }

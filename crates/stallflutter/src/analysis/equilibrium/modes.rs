@@ -130,6 +130,8 @@ pub struct ModesResult {
     pub tip: TipDeflection,
     /// The natural modes, in order of frequency.
     pub modes: Vec<NaturalMode>,
+    /// The modes' convergence with the basis ([`basis_check`]), where computed.
+    pub basis_check: Option<BasisCheck>,
 }
 
 /// Tip deflection of state x (spec §1: vertical = w cos θ0 + v sin θ0).
@@ -327,7 +329,56 @@ pub fn run(wing: &Arc<Wing>, settings: &ModesSettings) -> Result<ModesResult, Mo
         equilibrium,
         tip,
         modes,
+        basis_check: None,
     })
+}
+
+/// How far the modes of a result move when the basis grows (spec §3.5): the same equilibrium
+/// and modes with [`BASIS_CHECK_EXTRA`] more functions per direction (up to
+/// [`crate::case::MAX_MODES`]), as each mode's relative frequency change. The Galerkin basis
+/// is smooth: on a uniform wing its modes converge fast, across a stiffness step or a point
+/// inertia as 1/N (docs/validation.md), which this shows the user on their own wing. `None`
+/// where the basis is already the largest, or the larger basis has no stable equilibrium.
+pub fn basis_check(case: &Case, settings: &ModesSettings, r: &ModesResult) -> Option<BasisCheck> {
+    let mut big = case.clone();
+    let grow = |k: usize| (k + BASIS_CHECK_EXTRA).min(crate::case::MAX_MODES);
+    (big.modes.flap, big.modes.chord, big.modes.torsion) = (
+        grow(case.modes.flap),
+        grow(case.modes.chord),
+        grow(case.modes.torsion),
+    );
+    if big.modes == case.modes {
+        return None;
+    }
+    let s = Structure::new(&big).ok()?;
+    let x = gravity_equilibrium(&s, settings).ok()?;
+    let modes = natural_modes(&s, &x).ok()?;
+    let frequency_change = r
+        .modes
+        .iter()
+        .zip(&modes)
+        .map(|(a, b)| b.frequency_hz / a.frequency_hz - 1.0)
+        .collect();
+    Some(BasisCheck {
+        modes: [big.modes.flap, big.modes.chord, big.modes.torsion],
+        frequency_change,
+    })
+}
+
+/// Functions per direction [`basis_check`] adds.
+pub const BASIS_CHECK_EXTRA: usize = 2;
+
+/// A mode whose frequency moves more than this (relative) in [`basis_check`] is named in a
+/// warning by `modes`.
+pub const BASIS_CHECK_TOLERANCE: f64 = 1e-2;
+
+/// The modes' frequency changes with a larger basis ([`basis_check`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BasisCheck {
+    /// Flap, chord and torsion functions of the larger basis.
+    pub modes: [usize; 3],
+    /// Each mode's relative frequency change, f(larger)/f − 1, in the result's order.
+    pub frequency_change: Vec<f64>,
 }
 
 /// One natural mode as `modes --json` prints it.
@@ -352,6 +403,9 @@ pub struct ModesJson {
     pub tip: TipDeflection,
     /// The natural modes, in order of frequency.
     pub modes: Vec<ModeJson>,
+    /// The modes' convergence with the basis ([`basis_check`]), where computed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub basis_check: Option<BasisCheck>,
 }
 
 /// The JSON view of a modes result.
@@ -369,6 +423,7 @@ pub fn modes_json(r: &ModesResult) -> ModesJson {
                 shape: m.shape.clone(),
             })
             .collect(),
+        basis_check: r.basis_check.clone(),
     }
 }
 
