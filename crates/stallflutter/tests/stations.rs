@@ -236,27 +236,7 @@ fn block_diag(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
 /// largest eigenvalue, which here is 1/ω₁², so the low frequencies keep their relative
 /// accuracy (the stiffness form L_M⁻¹ K L_M⁻ᵀ loses it in proportion to ω_max²/ω₁² ~ 1e10).
 fn fe_frequencies(k: &Mat<f64>, m: &Mat<f64>) -> Vec<f64> {
-    let n = k.nrows();
-    let l = k.llt(Side::Lower).expect("FE stiffness SPD").L().to_owned();
-    let mut b = m.clone();
-    solve_lower_triangular_in_place(l.as_ref(), b.as_mut(), Par::Seq);
-    let mut b = b.transpose().to_owned();
-    solve_lower_triangular_in_place(l.as_ref(), b.as_mut(), Par::Seq);
-    for i in 0..n {
-        for j in 0..i {
-            let s = 0.5 * (b[(i, j)] + b[(j, i)]);
-            b[(i, j)] = s;
-            b[(j, i)] = s;
-        }
-    }
-    let evd = b.self_adjoint_eigen(Side::Lower).unwrap();
-    let s = evd.S().column_vector();
-    let mut w: Vec<f64> = (0..n)
-        .filter(|&i| s[i] > 0.0)
-        .map(|i| 1.0 / s[i].sqrt())
-        .collect();
-    w.sort_by(f64::total_cmp);
-    w
+    fe_modes(k, m).into_iter().map(|(w, _)| w).collect()
 }
 
 /// Node index of station y on an `ne`-element mesh (the station must be a node).
@@ -1278,8 +1258,8 @@ fn spar_section(rows: &[Station], y: f64) -> &Station {
     a
 }
 
-/// ω (rad/s) ascending with the mode shapes x of K x = ω² M x: `fe_frequencies`'s flexibility
-/// form, with the eigenvectors z of L⁻¹ M L⁻ᵀ taken back to x = L⁻ᵀ z.
+/// ω (rad/s) ascending with the mode shapes x of K x = ω² M x, in the flexibility form of
+/// `fe_frequencies`, with the eigenvectors z of L⁻¹ M L⁻ᵀ taken back to x = L⁻ᵀ z.
 fn fe_modes(k: &Mat<f64>, m: &Mat<f64>) -> Vec<(f64, Vec<f64>)> {
     let n = k.nrows();
     let l = k.llt(Side::Lower).expect("FE stiffness SPD").L().to_owned();

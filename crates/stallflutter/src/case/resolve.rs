@@ -360,7 +360,7 @@ fn user_gives_uniform_section(doc: &toml::Table) -> bool {
 pub(super) fn strip_uniform_section(doc: &mut toml::Table) {
     if let Some(w) = doc.get_mut("wing").and_then(Value::as_table_mut) {
         for k in stations::SECTION_KEYS {
-            w.remove(k);
+            w.remove(*k);
         }
     }
 }

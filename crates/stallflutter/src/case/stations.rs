@@ -589,17 +589,8 @@ pub(super) fn check_rows(span: f64, rows: &[Station]) -> Result<(), RowFault> {
     Ok(())
 }
 
-/// The uniform section keys, which a station table replaces.
-pub(super) const SECTION_KEYS: [&str; 8] = [
-    "chord",
-    "elastic_axis",
-    "cg_offset",
-    "mass_per_length",
-    "torsional_inertia",
-    "ei_flap",
-    "ei_chord",
-    "gj",
-];
+/// The uniform section keys, which a station table replaces: the columns after y.
+pub(super) const SECTION_KEYS: &[&str] = STATION_COLUMNS.split_at(1).1;
 
 /// `[wing]` with both a station table and uniform section keys is refused: one of the two.
 pub(super) fn check_exclusive(wing: &Wing) -> Result<(), CaseError> {
