@@ -195,35 +195,17 @@ pub(super) fn expand_polar_file(
     let Some(stall) = stall_table(doc) else {
         return Ok(None);
     };
-    let Some(file) = stall.remove("polar_file") else {
+    let Some(NamedFile { shown, path, text }) = take_named_file(
+        stall,
+        POLAR_FILE_KEY,
+        POLAR_KEY,
+        base,
+        exclusive,
+        "a polar file",
+    )?
+    else {
         return Ok(None);
     };
-    let Value::String(file) = file else {
-        return Err(CaseError::WrongType {
-            key: POLAR_FILE_KEY.into(),
-            expected: "a string".into(),
-            value: file.to_string(),
-        });
-    };
-    let shown = format!("\"{file}\"");
-    if file.trim().is_empty() {
-        return Err(invalid(POLAR_FILE_KEY, shown, "must name a file"));
-    }
-    if exclusive && stall.contains_key("polar") {
-        return Err(invalid(
-            POLAR_FILE_KEY,
-            shown,
-            "the case also gives aero.stall.polar rows: give one of polar and polar_file",
-        ));
-    }
-    let path = base.join(&file);
-    let text = read_limited(&path, "a polar file").map_err(|e| {
-        let reason = match e {
-            CaseError::Io { path, reason } => format!("cannot read `{path}`: {reason}"),
-            other => other.to_string(),
-        };
-        invalid(POLAR_FILE_KEY, &shown, &reason)
-    })?;
     let aerodyn = path
         .extension()
         .is_some_and(|x| x.eq_ignore_ascii_case("dat"));
@@ -256,6 +238,66 @@ pub(super) fn expand_polar_file(
         path: path.display().to_string(),
         table,
     }))
+}
+
+/// A file that a case key names in place of rows (`aero.stall.polar_file`,
+/// `wing.stations_file`), read: the path, its text, and the value as errors show it.
+pub(super) struct NamedFile {
+    pub(super) shown: String,
+    pub(super) path: std::path::PathBuf,
+    pub(super) text: String,
+}
+
+/// Remove the file key `file_key` (dotted; its last part is the entry of `table`) and read
+/// the file it names, relative to `base`; `None` without the key. `exclusive`: the rows key
+/// `rows_key` in the same table is an error (one of the two forms). `what` names the file in
+/// a read error ("a polar file").
+pub(super) fn take_named_file(
+    table: &mut toml::Table,
+    file_key: &str,
+    rows_key: &str,
+    base: &Path,
+    exclusive: bool,
+    what: &str,
+) -> Result<Option<NamedFile>, CaseError> {
+    let (file_entry, rows_entry) = (last_part(file_key), last_part(rows_key));
+    let Some(file) = table.remove(file_entry) else {
+        return Ok(None);
+    };
+    let Value::String(file) = file else {
+        return Err(CaseError::WrongType {
+            key: file_key.into(),
+            expected: "a string".into(),
+            value: file.to_string(),
+        });
+    };
+    let shown = format!("\"{file}\"");
+    if file.trim().is_empty() {
+        return Err(invalid(file_key, shown, "must name a file"));
+    }
+    if exclusive && table.contains_key(rows_entry) {
+        return Err(invalid(
+            file_key,
+            shown,
+            &format!(
+                "the case also gives {rows_key} rows: give one of {rows_entry} and {file_entry}"
+            ),
+        ));
+    }
+    let path = base.join(&file);
+    let text = read_limited(&path, what).map_err(|e| {
+        let reason = match e {
+            CaseError::Io { path, reason } => format!("cannot read `{path}`: {reason}"),
+            other => other.to_string(),
+        };
+        invalid(file_key, &shown, &reason)
+    })?;
+    Ok(Some(NamedFile { shown, path, text }))
+}
+
+/// The last part of a dotted key.
+fn last_part(key: &str) -> &str {
+    key.rsplit('.').next().unwrap_or(key)
 }
 
 /// `aero.stall.polar` given with fewer than two rows (`polar = []`, one row) is refused:
@@ -386,37 +428,17 @@ pub(super) fn expand_stations_file(
     let Some(wing) = doc.get_mut("wing").and_then(Value::as_table_mut) else {
         return Ok(None);
     };
-    let Some(file) = wing.remove("stations_file") else {
+    let Some(NamedFile { shown, path, text }) = take_named_file(
+        wing,
+        STATIONS_FILE_KEY,
+        STATIONS_KEY,
+        base,
+        exclusive,
+        "a station file",
+    )?
+    else {
         return Ok(None);
     };
-    let Value::String(file) = file else {
-        return Err(CaseError::WrongType {
-            key: STATIONS_FILE_KEY.into(),
-            expected: "a string".into(),
-            value: file.to_string(),
-        });
-    };
-    let shown = format!("\"{file}\"");
-    if file.trim().is_empty() {
-        return Err(invalid(STATIONS_FILE_KEY, shown, "must name a file"));
-    }
-    if exclusive && wing.contains_key("stations") {
-        return Err(invalid(
-            STATIONS_FILE_KEY,
-            shown,
-            &format!(
-                "the case also gives {STATIONS_KEY} rows: give one of stations and stations_file"
-            ),
-        ));
-    }
-    let path = base.join(&file);
-    let text = read_limited(&path, "a station file").map_err(|e| {
-        let reason = match e {
-            CaseError::Io { path, reason } => format!("cannot read `{path}`: {reason}"),
-            other => other.to_string(),
-        };
-        invalid(STATIONS_FILE_KEY, &shown, &reason)
-    })?;
     let table = stations::read_csv(&text).map_err(|e| {
         let reason = format!(
             "station CSV (header {}) `{}`: {e}",
@@ -730,57 +752,59 @@ pub(super) fn check_keys(
     Ok(())
 }
 
-/// A field of a row of a table array: its name, whether a row must give it, and whether it is
-/// a switch (true/false) rather than a number.
-type RowField = (&'static str, bool, bool);
+/// The fields of a row of a table array: the numbers a row must give, the numbers it may give
+/// and its switches (true/false).
+pub(super) struct RowFields {
+    required: &'static [&'static str],
+    optional: &'static [&'static str],
+    switches: &'static [&'static str],
+}
 
 /// The table arrays of a case and their rows' fields (spec §3.5).
-pub(super) const ROW_FIELDS: &[(&str, &[RowField])] = &[
+pub(super) const ROW_FIELDS: &[(&str, RowFields)] = &[
     (
-        "wing.stations",
-        &[
-            ("y", true, false),
-            ("chord", true, false),
-            ("elastic_axis", true, false),
-            ("cg_offset", true, false),
-            ("mass_per_length", true, false),
-            ("torsional_inertia", true, false),
-            ("ei_flap", true, false),
-            ("ei_chord", true, false),
-            ("gj", true, false),
-            ("twist_deg", false, false),
-            ("lift_factor", false, false),
-        ],
+        stations::STATIONS_KEY,
+        RowFields {
+            required: &stations::STATION_COLUMNS,
+            optional: &stations::OPTIONAL_COLUMNS,
+            switches: &[],
+        },
     ),
     (
         "point_masses",
-        &[
-            ("y", true, false),
-            ("mass", true, false),
-            ("cg_offset", false, false),
-            ("pitch_inertia", false, false),
-            ("roll_inertia", false, false),
-            ("yaw_inertia", false, false),
-        ],
+        RowFields {
+            required: &["y", "mass"],
+            optional: &["cg_offset", "pitch_inertia", "roll_inertia", "yaw_inertia"],
+            switches: &[],
+        },
     ),
     (
         "loads",
-        &[
-            ("y", true, false),
-            ("flap_force", false, false),
-            ("chord_force", false, false),
-            ("twist_moment", false, false),
-            ("flap_moment", false, false),
-            ("chord_moment", false, false),
-            ("follower", false, true),
-        ],
+        RowFields {
+            required: &["y"],
+            optional: &[
+                "flap_force",
+                "chord_force",
+                "twist_moment",
+                "flap_moment",
+                "chord_moment",
+            ],
+            switches: &["follower"],
+        },
     ),
 ];
 
 /// Each row of the table array `key` a table of known fields of the right types, with the
 /// required ones.
-fn check_table_rows(key: &str, v: &Value, fields: &[RowField]) -> Result<(), CaseError> {
-    let names = || fields.iter().map(|f| f.0).collect::<Vec<_>>().join(", ");
+fn check_table_rows(key: &str, v: &Value, fields: &RowFields) -> Result<(), CaseError> {
+    let all = || {
+        fields
+            .required
+            .iter()
+            .chain(fields.optional)
+            .chain(fields.switches)
+    };
+    let names = || all().copied().collect::<Vec<_>>().join(", ");
     let Value::Array(rows) = v else {
         return Err(CaseError::WrongType {
             key: key.into(),
@@ -798,12 +822,13 @@ fn check_table_rows(key: &str, v: &Value, fields: &[RowField]) -> Result<(), Cas
             });
         };
         for (name, value) in t {
-            let Some(&(_, _, switch)) = fields.iter().find(|f| f.0 == name) else {
+            if !all().any(|f| f == name) {
                 return Err(CaseError::UnknownKey {
                     key: format!("{at}.{name}"),
                     hint: format!(" (known keys in a row of {key}: {})", names()),
                 });
-            };
+            }
+            let switch = fields.switches.contains(&name.as_str());
             let ok = if switch {
                 value.is_bool()
             } else {
@@ -817,7 +842,7 @@ fn check_table_rows(key: &str, v: &Value, fields: &[RowField]) -> Result<(), Cas
                 });
             }
         }
-        if let Some((name, _, _)) = fields.iter().find(|f| f.1 && !t.contains_key(f.0)) {
+        if let Some(name) = fields.required.iter().find(|f| !t.contains_key(**f)) {
             return Err(invalid(
                 &format!("{at}.{name}"),
                 "(missing)",

@@ -208,12 +208,6 @@ pub struct Wing {
     chord: f64,
 }
 
-/// The first and last values of column `k` of a station table.
-fn first_last(s: &case::Sections, k: usize) -> (f64, f64) {
-    let r = s.rows();
-    (r[0].values()[k], r[r.len() - 1].values()[k])
-}
-
 /// Whether two cases agree on every input of [`Structure::new`] (the wing, the tip body, the
 /// damping, the modes, the structural nonlinearity, gravity and the root angle): what
 /// [`Wing::rebuilt`] may share. A new input of the structure must be added here.
@@ -309,13 +303,11 @@ impl Wing {
         // chord or axis varies is refused here rather than run with the root's.
         for (k, name) in [(1, "chord"), (2, "elastic_axis")] {
             if !sections.constant(k) {
+                let rows = sections.rows();
+                let (root, tip) = (rows[0].values()[k], rows[rows.len() - 1].values()[k]);
                 return Err(ModelError::Case(CaseError::Invalid {
                     key: "wing.stations".into(),
-                    value: format!(
-                        "{name} from {} to {}",
-                        first_last(&sections, k).0,
-                        first_last(&sections, k).1
-                    ),
+                    value: format!("{name} from {root} to {tip}"),
                     reason: format!(
                         "the {name} varies along the span; the strip aerodynamics take one chord \
                          and elastic axis (spec §4) and the structure alone (Structure::new) \

@@ -323,6 +323,12 @@ impl Inputs {
     }
 }
 
+/// A section property at the quadrature nodes, and its one value where it does not vary.
+struct Weight {
+    nodes: Vec<f64>,
+    uniform: Option<f64>,
+}
+
 /// The basis functions and the sections at the quadrature nodes (spec §3.2, §3.5).
 struct Tables {
     /// max(nv, nw): beam modes tabulated.
@@ -387,15 +393,23 @@ impl Tables {
         self.theta_tab[(q * self.nphi + j) * 2 + k]
     }
 
-    /// ∫ w f over the span, w a section property (of the node index): a property with one
-    /// value along the span is taken out of the integral, w ∫ f, so that a uniform wing's
-    /// matrices are the ones its uniform formulas give, to the bit.
-    fn weighted(&self, w: &dyn Fn(usize) -> f64, f: &dyn Fn(usize) -> f64) -> f64 {
-        let w0 = w(0);
-        if (1..self.quad_w.len()).all(|q| w(q).to_bits() == w0.to_bits()) {
-            w0 * self.integrate(f)
-        } else {
-            self.integrate(&|q| w(q) * f(q))
+    /// A section property at the nodes, as [`Tables::weighted`] integrates with it.
+    fn weight(&self, w: impl Fn(&NodeSection) -> f64) -> Weight {
+        let nodes: Vec<f64> = self.sec.iter().map(w).collect();
+        let uniform = nodes
+            .iter()
+            .all(|v| v.to_bits() == nodes[0].to_bits())
+            .then(|| nodes[0]);
+        Weight { nodes, uniform }
+    }
+
+    /// ∫ w f over the span: a property with one value along the span is taken out of the
+    /// integral, w ∫ f, so that a uniform wing's matrices are the ones its uniform formulas
+    /// give, to the bit.
+    fn weighted(&self, w: &Weight, f: &dyn Fn(usize) -> f64) -> f64 {
+        match w.uniform {
+            Some(w0) => w0 * self.integrate(f),
+            None => self.integrate(&|q| w.nodes[q] * f(q)),
         }
     }
 
@@ -430,14 +444,22 @@ fn mass_and_stiffness(p: &Inputs, t: &Tables) -> (Mat<f64>, Mat<f64>) {
             (*b, t.psi_at(b.y, p.l), theta)
         })
         .collect();
+    let (m, ei_chord, ei_flap) = (
+        t.weight(|s| s.m),
+        t.weight(|s| s.ei_chord),
+        t.weight(|s| s.ei_flap),
+    );
+    let (neg_md, i_ea, gj) = (
+        t.weight(|s| -s.m * s.d),
+        t.weight(|s| s.i_ea),
+        t.weight(|s| s.gj),
+    );
     let mut mass = Mat::<f64>::zeros(n, n);
     let mut stiffness = Mat::<f64>::zeros(n, n);
     for i in 0..t.nb {
         for j in 0..=i {
-            let mpp = t.weighted(&|q| t.sec[q].m, &|q| t.psi(q, i, 0) * t.psi(q, j, 0));
-            let pp = |c: &dyn Fn(&NodeSection) -> f64| {
-                t.weighted(&|q| c(&t.sec[q]), &|q| t.psi(q, i, 2) * t.psi(q, j, 2))
-            };
+            let mpp = t.weighted(&m, &|q| t.psi(q, i, 0) * t.psi(q, j, 0));
+            let pp = |w: &Weight| t.weighted(w, &|q| t.psi(q, i, 2) * t.psi(q, j, 2));
             // ∫ m Ψ_i Ψ_j, then each body's M Ψ_i Ψ_j and J Ψ′_i Ψ′_j in turn (the order of
             // the tip-body formula, so that a uniform wing's numbers are unchanged).
             let with_bodies = |mpp: f64, slope_inertia: &dyn Fn(&Body) -> f64| -> f64 {
@@ -448,7 +470,7 @@ fn mass_and_stiffness(p: &Inputs, t: &Tables) -> (Mat<f64>, Mat<f64>) {
             if i < nv {
                 // Chordwise slope v′ turns a body about the vertical axis: J_yaw.
                 let mij = with_bodies(mpp, &|b| b.jy);
-                let kij = pp(&|s| s.ei_chord);
+                let kij = pp(&ei_chord);
                 mass[(vi(i), vi(j))] = mij;
                 mass[(vi(j), vi(i))] = mij;
                 stiffness[(vi(i), vi(j))] = kij;
@@ -457,7 +479,7 @@ fn mass_and_stiffness(p: &Inputs, t: &Tables) -> (Mat<f64>, Mat<f64>) {
             if i < nw {
                 // Flapwise slope w′ rolls a body about its long axis: J_roll.
                 let mij = with_bodies(mpp, &|b| b.jr);
-                let kij = pp(&|s| s.ei_flap);
+                let kij = pp(&ei_flap);
                 mass[(wi(i), wi(j))] = mij;
                 mass[(wi(j), wi(i))] = mij;
                 stiffness[(wi(i), wi(j))] = kij;
@@ -468,24 +490,23 @@ fn mass_and_stiffness(p: &Inputs, t: &Tables) -> (Mat<f64>, Mat<f64>) {
     for i in 0..nw {
         for k in 0..nphi {
             // c.g. velocity ẇ − d φ̇ (spec §3.1) couples flap and twist.
-            let mij = t.weighted(&|q| -t.sec[q].m * t.sec[q].d, &|q| {
-                t.psi(q, i, 0) * t.theta(q, k, 0)
-            }) - bodies
-                .iter()
-                .map(|(b, psi, th)| b.m * b.d * psi[i][0] * th[k])
-                .sum::<f64>();
+            let mij = t.weighted(&neg_md, &|q| t.psi(q, i, 0) * t.theta(q, k, 0))
+                - bodies
+                    .iter()
+                    .map(|(b, psi, th)| b.m * b.d * psi[i][0] * th[k])
+                    .sum::<f64>();
             mass[(wi(i), pi(k))] = mij;
             mass[(pi(k), wi(i))] = mij;
         }
     }
     for i in 0..nphi {
         for j in 0..=i {
-            let mij = t.weighted(&|q| t.sec[q].i_ea, &|q| t.theta(q, i, 0) * t.theta(q, j, 0))
+            let mij = t.weighted(&i_ea, &|q| t.theta(q, i, 0) * t.theta(q, j, 0))
                 + bodies
                     .iter()
                     .map(|(b, _, th)| (b.jp + b.m * b.d * b.d) * th[i] * th[j])
                     .sum::<f64>();
-            let kij = t.weighted(&|q| t.sec[q].gj, &|q| t.theta(q, i, 1) * t.theta(q, j, 1));
+            let kij = t.weighted(&gj, &|q| t.theta(q, i, 1) * t.theta(q, j, 1));
             mass[(pi(i), pi(j))] = mij;
             mass[(pi(j), pi(i))] = mij;
             stiffness[(pi(i), pi(j))] = kij;
@@ -503,9 +524,10 @@ fn external_force(p: &Inputs, t: &Tables) -> Vec<f64> {
     let (s0, c0) = p.theta0.sin_cos();
     let mut f = vec![0.0; p.n()];
     let body_psi: Vec<Vec<[f64; 3]>> = p.bodies.iter().map(|b| t.psi_at(b.y, p.l)).collect();
+    let (m, md) = (t.weight(|s| s.m), t.weight(|s| s.m * s.d));
     for j in 0..t.nb {
         let weight = p.g
-            * (t.weighted(&|q| t.sec[q].m, &|q| t.psi(q, j, 0))
+            * (t.weighted(&m, &|q| t.psi(q, j, 0))
                 + p.bodies
                     .iter()
                     .zip(&body_psi)
@@ -521,7 +543,7 @@ fn external_force(p: &Inputs, t: &Tables) -> Vec<f64> {
     for k in 0..p.nphi {
         f[nv + nw + k] = p.g
             * c0
-            * (t.weighted(&|q| t.sec[q].m * t.sec[q].d, &|q| t.theta(q, k, 0))
+            * (t.weighted(&md, &|q| t.theta(q, k, 0))
                 + p.bodies
                     .iter()
                     .map(|b| b.m * b.d * torsion_shape(k, b.y, p.l)[0])
@@ -620,7 +642,9 @@ impl FollowerLoad {
 /// as the case's nonlinearity needs them.
 fn nonlinear_tensors(case: &Case, p: &Inputs, t: &Tables) -> (Vec<f64>, Vec<f64>) {
     let (nv, nw, nphi, nb) = (p.nv, p.nw, p.nphi, t.nb);
-    let dei = |q: usize| t.sec[q].ei_chord - t.sec[q].ei_flap;
+    let scale = case.structure.coupling_scale;
+    let scaled_dei = t.weight(|s| scale * (s.ei_chord - s.ei_flap));
+    let dei = t.weight(|s| s.ei_chord - s.ei_flap);
     let nonlinearity = case.structure.nonlinearity;
     let mut t3 = Vec::new();
     if nonlinearity != Nonlinearity::Linear {
@@ -628,8 +652,7 @@ fn nonlinear_tensors(case: &Case, p: &Inputs, t: &Tables) -> (Vec<f64>, Vec<f64>
         for a in 0..nphi {
             for b in 0..nv {
                 for c in 0..nw {
-                    let scale = case.structure.coupling_scale;
-                    t3[(a * nv + b) * nw + c] = t.weighted(&|q| scale * dei(q), &|q| {
+                    t3[(a * nv + b) * nw + c] = t.weighted(&scaled_dei, &|q| {
                         t.theta(q, a, 0) * t.psi(q, b, 2) * t.psi(q, c, 2)
                     });
                 }

@@ -236,7 +236,6 @@ impl ClassicalHb {
         let kred = omega * b / u;
         let qc = m.q() * m.case().wing.aero_chord();
         let c = m.case().wing.aero_chord();
-        let (sn0, cs0) = m.root_angle().sin_cos();
         for s in m.strips() {
             m.normal_row(s, nrow);
             let alpha0 = s.alpha0 + m.twist(s, x0);
@@ -252,20 +251,10 @@ impl ClassicalHb {
             let lift_h = qc * (cl1_hat + stall.cl2_hat);
             let mom_h =
                 qc * (c * (cm1_hat + stall.cm2_hat) + a.e_q * cl1_hat + a.e_s * stall.cl2_hat);
-            for j in 0..st.nv {
-                let g = sn0 * s.psi[j] * s.width * s.lift_factor;
-                e0[st.v_index(j)] -= lift0 * g;
-                eh[st.v_index(j)] -= lift_h * g;
-            }
-            for j in 0..st.nw {
-                let g = cs0 * s.psi[j] * s.width * s.lift_factor;
-                e0[st.w_index(j)] -= lift0 * g;
-                eh[st.w_index(j)] -= lift_h * g;
-            }
-            for j in 0..st.nphi {
-                let g = s.theta[j] * s.width * s.lift_factor;
-                e0[st.phi_index(j)] -= mom0 * g;
-                eh[st.phi_index(j)] -= mom_h * g;
+            // The strip rule's rows (spec §4.6, the lift factor in them).
+            for (r, (gl, gm)) in s.lift_load.iter().zip(&s.moment_load).enumerate() {
+                e0[r] -= lift0 * gl + mom0 * gm;
+                eh[r] -= lift_h * *gl + mom_h * *gm;
             }
         }
         for i in 0..n {
