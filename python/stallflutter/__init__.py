@@ -114,6 +114,12 @@ def _toml_value(value: Any) -> str:
         return json.dumps(value)
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        # A row of a table array (a point mass, a load, a station) as an inline table.
+        def key(k: Any) -> str:
+            k = str(k)
+            return k if k and all(c.isalnum() or c in "_-" for c in k) else json.dumps(k)
+        return "{" + ", ".join(f"{key(k)} = {_toml_value(v)}" for k, v in value.items()) + "}"
     raise TypeError(f"cannot use a {type(value).__name__} as a case value")
 
 

@@ -162,3 +162,19 @@ def test_a_station_table_wing_equals_cli_and_gives_its_own_modes():
     assert f.flutter_speed_m_s is not None and f.flutter_speed_m_s > 0
     text = case.to_toml()
     assert "[[wing.stations]]" in text and "[[point_masses]]" in text
+
+
+def test_point_masses_and_loads_are_set_as_rows_like_the_cli():
+    """`Case.set` takes the table arrays of issue 20 as lists of dicts: the same case as
+    `--set point_masses=[{...}]`, and a bad row is refused naming its key."""
+    rows = [{"y": 3.0, "mass": 50.0, "pitch_inertia": 1.0}]
+    case = sf.Case.builtin("goland").set("point_masses", rows)
+    r = sf.modes(case)
+    assert r.to_dict() == cli_json("--case", "goland", "--set",
+                                   "point_masses=[{y = 3.0, mass = 50.0, pitch_inertia = 1.0}]",
+                                   "modes")
+    # A mass on the wing lowers its first frequency (Rayleigh: more kinetic energy, same strain).
+    bare = sf.modes(sf.Case.builtin("goland"))
+    assert r.modes[0]["frequency_hz"] < bare.modes[0]["frequency_hz"]
+    with pytest.raises(sf.CaseError, match=r"point_masses\[1\]\.y"):
+        sf.Case.builtin("goland").set("point_masses", [{"y": 100.0, "mass": 1.0}])

@@ -109,6 +109,26 @@ fn case_show_prints_the_resolved_table_inline() {
     assert!(doc["wing"].get("stations_file").is_none());
     assert!(doc["wing"].get("chord").is_none());
 
+    // An empty table is refused as such, not read as a uniform wing missing its keys.
+    let out = Command::cargo_bin("stallflutter")
+        .unwrap()
+        .args([
+            "--case",
+            "goland",
+            "--set",
+            "wing.stations=[]",
+            "case",
+            "show",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("wing.stations") && err.contains("has no rows"),
+        "{err}"
+    );
+
     let both = dir.path().join("both.toml");
     std::fs::write(
         &both,

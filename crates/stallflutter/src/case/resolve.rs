@@ -323,6 +323,24 @@ pub(super) fn check_polar_rows(doc: &toml::Table) -> Result<(), CaseError> {
     }
 }
 
+/// `wing.stations = []` is refused as a table of no rows (left as it is, the empty table would
+/// read as a uniform wing missing its keys).
+pub(super) fn check_station_rows(doc: &toml::Table) -> Result<(), CaseError> {
+    let rows = doc
+        .get("wing")
+        .and_then(|w| w.get("stations"))
+        .and_then(Value::as_array);
+    match rows {
+        Some(rows) if rows.is_empty() => Err(invalid(
+            stations::STATIONS_KEY,
+            "[]",
+            "has no rows; a station table needs at least two (the root at y = 0 and the tip at \
+             y = span), or leave the key out and give the uniform section keys",
+        )),
+        _ => Ok(()),
+    }
+}
+
 /// The document of case text `text` (from `origin`): with `extends`, the named built-in's
 /// document with this one merged on top; without, the text itself, which must be complete.
 /// `depth` bounds a chain of built-ins extending built-ins.
@@ -570,6 +588,7 @@ pub(super) fn resolve_named(
         station_source = Some(s);
     }
     check_polar_rows(&doc)?;
+    check_station_rows(&doc)?;
     finish(&schema, doc, source.as_ref(), station_source.as_ref())
 }
 
